@@ -1,0 +1,59 @@
+# SPDX-License-Identifier: Apache-2.0
+cmake_minimum_required(VERSION 3.25)
+project(lisn VERSION 0.1.0 DESCRIPTION "Language-instructed social navigation: library and benchmark"
+        LANGUAGES CXX)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+option(LISN_BUILD_TESTS "Build the tests (ctest)" ${PROJECT_IS_TOP_LEVEL})
+option(LISN_BUILD_EXAMPLES "Build the example programs" ${PROJECT_IS_TOP_LEVEL})
+option(LISN_WARNINGS_AS_ERRORS "Treat warnings in LISN's own code as errors" ${PROJECT_IS_TOP_LEVEL})
+option(LISN_INSTALL "Generate the install rules" ${PROJECT_IS_TOP_LEVEL})
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEVEL)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Warning flags for LISN's own compiled code only (never exported to consumers).
+add_library(lisn_warnings INTERFACE)
+target_compile_options(lisn_warnings INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+    -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual -Wnull-dereference>
+  $<$<AND:$<BOOL:${LISN_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>)
+
+# lisn::core — geometry, social force model, SFM controller (header-only; Eigen only).
+add_library(lisn_core INTERFACE)
+add_library(lisn::core ALIAS lisn_core)
+set_target_properties(lisn_core PROPERTIES EXPORT_NAME core)
+target_include_directories(lisn_core INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(lisn_core INTERFACE cxx_std_20)
+# No FMA contraction: it changes rounding between compilers and flags, and determinism is a
+# contract (docs/determinism.md). Consumers inherit it for the inlined core code.
+target_compile_options(lisn_core INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
+
+if(LISN_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+if(LISN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+if(LISN_INSTALL)
+  install(DIRECTORY include/lisn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS lisn_core EXPORT lisnTargets)
+  install(EXPORT lisnTargets NAMESPACE lisn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
+  configure_package_config_file(cmake/lisnConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lisnConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/lisnConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
+endif()

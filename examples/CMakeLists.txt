@@ -1,0 +1,3 @@
+# SPDX-License-Identifier: Apache-2.0
+add_executable(toy_controller toy_controller.cpp)
+target_link_libraries(toy_controller PRIVATE lisn::core lisn_warnings)

@@ -1,0 +1,69 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// Planar geometry on Eigen: vectors, poses, angle wrapping. Units: metres and radians, map frame
+/// x forward/right-handed, yaw counter-clockwise from +x.
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <numbers>
+
+namespace lisn {
+
+/// A 2D vector in metres (positions) or metres per second (velocities), map frame.
+using Vec2 = Eigen::Vector2d;
+
+inline constexpr double kPi = std::numbers::pi;
+inline constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+/// Wraps an angle to (−π, π]. Exact for any finite input (uses std::remainder, no loops);
+/// a non-finite input is returned unchanged (NaN stays NaN, so callers can detect it).
+inline double wrapAngle(double angle) {
+  if (!std::isfinite(angle)) return angle;
+  double a = std::remainder(angle, kTwoPi);  // in [−π, π]
+  if (a <= -kPi) a += kTwoPi;                // −π maps to +π: the interval is half-open
+  return a;
+}
+
+/// Angle of a vector, atan2(y, x) in (−π, π]; 0 for the zero vector (never NaN).
+inline double angleOf(const Vec2& v) {
+  if (v.x() == 0.0 && v.y() == 0.0) return 0.0;
+  return wrapAngle(std::atan2(v.y(), v.x()));
+}
+
+/// Unit vector at `angle` radians from +x.
+inline Vec2 unitFromAngle(double angle) { return {std::cos(angle), std::sin(angle)}; }
+
+/// The left normal (−y, x): `v` rotated by +90°.
+inline Vec2 leftNormal(const Vec2& v) { return {-v.y(), v.x()}; }
+
+/// `v` rotated by `angle` radians (counter-clockwise).
+inline Vec2 rotate(const Vec2& v, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
+}
+
+/// `v` divided by its norm, or `fallback` when the norm is below `eps` (so never NaN).
+inline Vec2 normalizedOr(const Vec2& v, const Vec2& fallback, double eps = 1e-12) {
+  const double n = v.norm();
+  return n > eps ? Vec2(v / n) : fallback;
+}
+
+/// A planar pose: position (m) and yaw (rad, counter-clockwise from +x).
+struct Pose2 {
+  Vec2 position = Vec2::Zero();
+  double yaw = 0.0;
+
+  /// Unit heading vector (cos yaw, sin yaw).
+  [[nodiscard]] Vec2 heading() const { return unitFromAngle(yaw); }
+  /// A world point expressed in this pose's frame (x forward, y left).
+  [[nodiscard]] Vec2 toLocal(const Vec2& world) const { return rotate(world - position, -yaw); }
+  /// A point in this pose's frame expressed in the world frame.
+  [[nodiscard]] Vec2 toWorld(const Vec2& local) const { return position + rotate(local, yaw); }
+};
+
+/// True when every component is finite (no NaN, no inf).
+inline bool allFinite(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
+
+}  // namespace lisn

@@ -1,0 +1,31 @@
+# SPDX-License-Identifier: Apache-2.0
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+# Catch2's main, compiled once (it is slow to compile).
+add_library(lisn_test_main OBJECT main.cpp)
+target_link_libraries(lisn_test_main PUBLIC Catch2::Catch2)
+
+add_executable(lisn_tests
+  test_geometry.cpp
+  test_sfm.cpp
+  test_controller.cpp)
+target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
+catch_discover_tests(lisn_tests)
+
+# The consumer: an outside project builds against LISN via find_package (from an installed
+# prefix) and via add_subdirectory (from the source tree).
+set(consumer_prefix ${CMAKE_BINARY_DIR}/consumer-prefix)
+add_test(NAME consumer_install
+  COMMAND ${CMAKE_COMMAND} --install ${CMAKE_BINARY_DIR} --prefix ${consumer_prefix})
+set_tests_properties(consumer_install PROPERTIES FIXTURES_SETUP lisn_installed)
+foreach(mode find_package add_subdirectory)
+  add_test(NAME consumer_${mode}
+    COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test
+      ${CMAKE_CURRENT_SOURCE_DIR}/consumer ${CMAKE_BINARY_DIR}/consumer-${mode}
+      --build-generator ${CMAKE_GENERATOR}
+      --build-options -DLISN_CONSUMER_MODE=${mode} -DLISN_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DCMAKE_PREFIX_PATH=${consumer_prefix} -DCMAKE_BUILD_TYPE=Release
+      --test-command lisn_consumer)
+endforeach()
+set_tests_properties(consumer_find_package PROPERTIES FIXTURES_REQUIRED lisn_installed)
