@@ -9,7 +9,9 @@ target_link_libraries(lisn_test_main PUBLIC Catch2::Catch2)
 add_executable(lisn_tests
   test_geometry.cpp
   test_sfm.cpp
-  test_controller.cpp)
+  test_controller.cpp
+  test_costmap.cpp
+  test_planner.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
 catch_discover_tests(lisn_tests)
 

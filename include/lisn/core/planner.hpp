@@ -1,0 +1,264 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// Global planner: A* over the master costmap (8-connected, octile heuristic), and the
+/// replanning rule the fast loop uses (on a schedule, and when the costmap changes along the
+/// current path).
+///
+/// Traversal: inscribed (253), lethal (254) and — unless allowed — unknown (255) cells are
+/// impassable; a step into a cell of cost c costs length·(1 + cost_weight·c/252), so the path
+/// keeps away from people and marked regions when the detour is worth it. Diagonal steps may
+/// not cut a corner of an impassable cell. Ties in the open list break by cell index, so the
+/// result is deterministic.
+
+#include "lisn/core/costmap.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <optional>
+#include <queue>
+#include <string>
+#include <vector>
+
+namespace lisn {
+
+struct PlannerParams {
+  double cost_weight = 3.0;        ///< ≥ 0: how much a cell's cost lengthens a step through it
+  double snap_radius = 1.0;        ///< m: an impassable start or goal moves to the nearest passable cell within it
+  bool allow_unknown = false;      ///< whether 255 cells are passable (at cost 252)
+  double replan_period_s = 1.0;    ///< s: replan at least this often
+  int replan_cost_change = 50;     ///< a path cell whose cost changed by ≥ this triggers a replan
+};
+
+enum class PlanStatus : std::uint8_t {
+  kOk,
+  kNoPath,            ///< start and goal are not connected through passable cells
+  kStartOutsideMap,
+  kGoalOutsideMap,
+  kStartBlocked,      ///< no passable cell within snap_radius of the start
+  kGoalBlocked,       ///< no passable cell within snap_radius of the goal
+};
+
+inline const char* toString(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::kOk: return "ok";
+    case PlanStatus::kNoPath: return "no_path";
+    case PlanStatus::kStartOutsideMap: return "start_outside_map";
+    case PlanStatus::kGoalOutsideMap: return "goal_outside_map";
+    case PlanStatus::kStartBlocked: return "start_blocked";
+    case PlanStatus::kGoalBlocked: return "goal_blocked";
+  }
+  return "unknown";
+}
+
+struct PlanResult {
+  PlanStatus status = PlanStatus::kNoPath;
+  std::vector<Vec2> path;          ///< map frame, start to goal; empty unless status is kOk
+  std::vector<std::uint32_t> cells;  ///< the cell indices of the path
+  double cost = 0.0;               ///< the A* cost of the path (m, cost-weighted)
+  bool start_snapped = false;
+  bool goal_snapped = false;
+  std::size_t expanded = 0;        ///< cells expanded
+  [[nodiscard]] bool ok() const { return status == PlanStatus::kOk; }
+};
+
+/// A* with buffers reused across calls (no allocation once they have grown to the map size).
+class AStarPlanner {
+ public:
+  explicit AStarPlanner(PlannerParams params = {}) : params_(params) {}
+  [[nodiscard]] const PlannerParams& params() const { return params_; }
+
+  [[nodiscard]] bool passable(std::uint8_t c) const {
+    return c < cost::kInscribed || (c == cost::kUnknown && params_.allow_unknown);
+  }
+
+  /// Plans from `start` to `goal` on `map` into `out` (reusing its storage).
+  void plan(const LayeredCostmap& map, const Vec2& start, const Vec2& goal, PlanResult& out) {
+    const GridGeometry& g = map.geometry();
+    out.path.clear();
+    out.cells.clear();
+    out.cost = 0.0;
+    out.expanded = 0;
+    out.start_snapped = out.goal_snapped = false;
+    const auto start_cell = g.worldToCell(start);
+    const auto goal_cell = g.worldToCell(goal);
+    if (!start_cell) return fail(out, PlanStatus::kStartOutsideMap);
+    if (!goal_cell) return fail(out, PlanStatus::kGoalOutsideMap);
+    const auto s = snap(map, *start_cell, start);
+    if (!s) return fail(out, PlanStatus::kStartBlocked);
+    const auto t = snap(map, *goal_cell, goal);
+    if (!t) return fail(out, PlanStatus::kGoalBlocked);
+    out.start_snapped = !(*s == *start_cell);
+    out.goal_snapped = !(*t == *goal_cell);
+
+    resize(g.cellCount());
+    ++generation_;
+    const std::size_t si = g.index(*s), ti = g.index(*t);
+    open_ = {};
+    touch(si);
+    g_cost_[si] = 0.0;
+    parent_[si] = kNone;
+    open_.push({heuristic(g, *s, *t), static_cast<std::uint32_t>(si)});
+    static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+    static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+    const double diag = std::sqrt(2.0) * g.resolution;
+    bool found = false;
+    while (!open_.empty()) {
+      const OpenEntry top = open_.top();
+      open_.pop();
+      const std::size_t ci = top.index;
+      if (closed_[ci] == generation_) continue;
+      closed_[ci] = generation_;
+      ++out.expanded;
+      if (ci == ti) {
+        found = true;
+        break;
+      }
+      const Cell c = g.cellAt(ci);
+      for (int k = 0; k < 8; ++k) {
+        const Cell n{c.x + kDx[k], c.y + kDy[k]};
+        if (!g.contains(n)) continue;
+        const std::size_t ni = g.index(n);
+        if (closed_[ni] == generation_ || !passable(map.master()[ni])) continue;
+        if (k >= 4 && (!passable(map.cost({c.x + kDx[k], c.y})) || !passable(map.cost({c.x, c.y + kDy[k]}))))
+          continue;  // no corner cutting
+        const double len = k < 4 ? g.resolution : diag;
+        const double step = len * (1.0 + params_.cost_weight * stepCost(map.master()[ni]) / cost::kMaxNonLethal);
+        const double cand = g_cost_[ci] + step;
+        touch(ni);
+        if (cand < g_cost_[ni]) {
+          g_cost_[ni] = cand;
+          parent_[ni] = static_cast<std::uint32_t>(ci);
+          open_.push({cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni)});
+        }
+      }
+    }
+    if (!found) return fail(out, PlanStatus::kNoPath);
+    out.status = PlanStatus::kOk;
+    out.cost = g_cost_[ti];
+    for (std::size_t i = ti;; i = parent_[i]) {
+      out.cells.push_back(static_cast<std::uint32_t>(i));
+      if (i == si) break;
+    }
+    std::reverse(out.cells.begin(), out.cells.end());
+    out.path.reserve(out.cells.size() + 1);
+    out.path.push_back(out.start_snapped ? g.cellCenter(*s) : start);
+    for (std::size_t k = 1; k + 1 < out.cells.size(); ++k) out.path.push_back(g.cellCenter(g.cellAt(out.cells[k])));
+    out.path.push_back(out.goal_snapped ? g.cellCenter(*t) : goal);
+  }
+
+  PlanResult plan(const LayeredCostmap& map, const Vec2& start, const Vec2& goal) {
+    PlanResult r;
+    plan(map, start, goal, r);
+    return r;
+  }
+
+ private:
+  struct OpenEntry {
+    double f;
+    std::uint32_t index;
+    bool operator>(const OpenEntry& o) const { return f > o.f || (f == o.f && index > o.index); }
+  };
+  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+
+  static void fail(PlanResult& out, PlanStatus s) {
+    out.status = s;
+    out.path.clear();
+    out.cells.clear();
+  }
+  [[nodiscard]] static double stepCost(std::uint8_t c) {
+    return static_cast<double>(c == cost::kUnknown ? cost::kMaxNonLethal : c);
+  }
+  [[nodiscard]] static double heuristic(const GridGeometry& g, Cell a, Cell b) {
+    const double dx = std::abs(a.x - b.x), dy = std::abs(a.y - b.y);
+    return (std::max(dx, dy) + (std::sqrt(2.0) - 1.0) * std::min(dx, dy)) * g.resolution;
+  }
+  // The passable cell nearest to `p` within snap_radius (ties: lowest index), or nothing.
+  [[nodiscard]] std::optional<Cell> snap(const LayeredCostmap& map, Cell c, const Vec2& p) const {
+    if (passable(map.cost(c))) return c;
+    const GridGeometry& g = map.geometry();
+    const int r = g.cellsFor(params_.snap_radius);
+    const CellBounds box = g.clip(CellBounds::around(c, r));
+    std::optional<Cell> best;
+    double best_d = params_.snap_radius * params_.snap_radius + 1e-12;
+    for (int y = box.min_y; y <= box.max_y; ++y)
+      for (int x = box.min_x; x <= box.max_x; ++x) {
+        if (!passable(map.cost({x, y}))) continue;
+        const double d = (g.cellCenter({x, y}) - p).squaredNorm();
+        if (d < best_d) best_d = d, best = Cell{x, y};
+      }
+    return best;
+  }
+  void resize(std::size_t n) {
+    if (g_cost_.size() == n) return;
+    g_cost_.assign(n, 0.0);
+    parent_.assign(n, kNone);
+    seen_.assign(n, 0);
+    closed_.assign(n, 0);
+    generation_ = 0;
+  }
+  void touch(std::size_t i) {
+    if (seen_[i] != generation_) {
+      seen_[i] = generation_;
+      g_cost_[i] = std::numeric_limits<double>::infinity();
+    }
+  }
+
+  PlannerParams params_;
+  std::vector<double> g_cost_;
+  std::vector<std::uint32_t> parent_;
+  std::vector<std::uint32_t> seen_, closed_;
+  std::uint32_t generation_ = 0;
+  std::priority_queue<OpenEntry, std::vector<OpenEntry>, std::greater<>> open_;
+};
+
+/// Keeps the current path and says when to replan: when none exists, when the goal moved
+/// by more than `goal_tolerance`, every replan_period_s, and as soon as a cell on the path
+/// became impassable or its cost changed by at least replan_cost_change.
+class GlobalPlanner {
+ public:
+  explicit GlobalPlanner(PlannerParams params = {}, double goal_tolerance = 0.1)
+      : astar_(params), goal_tolerance_(goal_tolerance) {}
+
+  [[nodiscard]] bool needsReplan(const LayeredCostmap& map, double now_s, const Vec2& goal) const {
+    if (!has_plan_ || (goal - goal_).norm() > goal_tolerance_) return true;
+    if (now_s - planned_at_s_ >= astar_.params().replan_period_s) return true;
+    const auto master = map.master();
+    for (std::size_t k = 0; k < result_.cells.size(); ++k) {
+      const std::uint8_t now = master[result_.cells[k]];
+      if (!astar_.passable(now) && k > 0) return true;  // the start cell may be in a social field
+      if (std::abs(int{now} - int{costs_[k]}) >= astar_.params().replan_cost_change) return true;
+    }
+    return false;
+  }
+  /// Replans when needed; returns whether it did.
+  bool update(const LayeredCostmap& map, double now_s, const Vec2& start, const Vec2& goal) {
+    if (!needsReplan(map, now_s, goal)) return false;
+    astar_.plan(map, start, goal, result_);
+    has_plan_ = true;
+    planned_at_s_ = now_s;
+    goal_ = goal;
+    costs_.clear();
+    for (const std::uint32_t c : result_.cells) costs_.push_back(map.master()[c]);
+    ++plans_;
+    return true;
+  }
+  [[nodiscard]] const PlanResult& result() const { return result_; }
+  [[nodiscard]] std::size_t plans() const { return plans_; }
+  void reset() { has_plan_ = false; }
+
+ private:
+  AStarPlanner astar_;
+  double goal_tolerance_;
+  PlanResult result_;
+  std::vector<std::uint8_t> costs_;
+  bool has_plan_ = false;
+  double planned_at_s_ = 0.0;
+  Vec2 goal_ = Vec2::Zero();
+  std::size_t plans_ = 0;
+};
+
+}  // namespace lisn

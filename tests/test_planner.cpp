@@ -1,0 +1,179 @@
+// SPDX-License-Identifier: Apache-2.0
+// A* over the layered costmap: shortest paths, detours, gaps, snapping, failures, replanning.
+#include "lisn/core/planner.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+using Catch::Matchers::WithinAbs;
+using lisn::GridGeometry;
+using lisn::LayeredCostmap;
+using lisn::PlanStatus;
+using lisn::Vec2;
+
+namespace {
+GridGeometry fine() { return {0.05, Vec2(0, 0), 200, 200}; }  // 10 m × 10 m at 5 cm
+
+double pathLength(const std::vector<Vec2>& path) {
+  double len = 0.0;
+  for (std::size_t i = 1; i < path.size(); ++i) len += (path[i] - path[i - 1]).norm();
+  return len;
+}
+
+// A wall along row 100 (y ∈ [5.0, 5.05)) with free cells strictly between columns `left_end`
+// and `right_start`.
+lisn::StaticGeometry wallWithGap(int left_end, int right_start) {
+  lisn::StaticGeometry s;
+  const double y = 5.025, res = 0.05;
+  s.segments.push_back({Vec2(0.025, y), Vec2(left_end * res + 0.025, y)});
+  s.segments.push_back({Vec2(right_start * res + 0.025, y), Vec2(9.975, y)});
+  return s;
+}
+}  // namespace
+
+TEST_CASE("straight line on an empty map: the octile length", "[core][planner]") {
+  LayeredCostmap map(fine(), {});
+  lisn::AStarPlanner planner;
+  const auto r = planner.plan(map, Vec2(1.025, 1.025), Vec2(8.025, 1.025));
+  REQUIRE(r.ok());
+  CHECK_THAT(r.cost, WithinAbs(7.0, 1e-9));  // 140 straight steps of 5 cm, cost 0
+  CHECK_THAT(pathLength(r.path), WithinAbs(7.0, 1e-9));
+  CHECK(r.path.front() == Vec2(1.025, 1.025));
+  CHECK(r.path.back() == Vec2(8.025, 1.025));
+  // A diagonal: 100 diagonal steps → 100·√2·0.05.
+  const auto d = planner.plan(map, Vec2(1.025, 1.025), Vec2(6.025, 6.025));
+  REQUIRE(d.ok());
+  CHECK_THAT(d.cost, WithinAbs(100 * std::sqrt(2.0) * 0.05, 1e-9));
+}
+
+TEST_CASE("detours around a forbidden region", "[core][planner]") {
+  LayeredCostmap map(fine(), {});
+  const std::vector<Vec2> zone{Vec2(4, 0), Vec2(6, 0), Vec2(6, 7), Vec2(4, 7)};
+  map.regions().setMark({.id = 1, .label = "yellow-line zone", .polygon = zone});
+  map.update();
+  lisn::AStarPlanner planner;
+  const auto r = planner.plan(map, Vec2(1, 3), Vec2(9, 3));
+  REQUIRE(r.ok());
+  for (const Vec2& p : r.path) CHECK_FALSE(lisn::containsPoint(zone, p));
+  const double top = std::max_element(r.path.begin(), r.path.end(), [](auto& a, auto& b) { return a.y() < b.y(); })->y();
+  CHECK(top >= 7.0);  // it went around the top of the zone
+  // Shortest way round: octile (3, 4) up to the zone's corner, 2 m along its top, octile (3, 4)
+  // down: 2·(4 + (√2 − 1)·3) + 2 = 12.485 m (the straight line is 8 m).
+  CHECK(pathLength(r.path) >= 2 * (4 + (std::sqrt(2.0) - 1) * 3) + 2 - 1e-9);
+  CHECK(pathLength(r.path) < 12.8);
+}
+
+TEST_CASE("passes a gap just wider than the robot and refuses one just narrower", "[core][planner]") {
+  // Inscribed radius 0.33 m: a cell is passable when its centre is > 0.33 m from every wall
+  // cell centre. 13 free cells (0.70 m between wall cell centres): the middle one is 7 cells =
+  // 0.35 m from both sides → passable. 11 free cells (0.60 m): 6 cells = 0.30 m → inscribed.
+  lisn::AStarPlanner planner;
+  const Vec2 start(5.0, 2.0), goal(5.0, 8.0);
+  SECTION("0.70 m") {
+    LayeredCostmap map(fine(), wallWithGap(90, 104));
+    const auto r = planner.plan(map, start, goal);
+    REQUIRE(r.ok());
+    bool through_gap = false;
+    for (const Vec2& p : r.path)
+      if (p.y() >= 5.0 && p.y() < 5.05) through_gap = std::abs(p.x() - 4.875) < 1e-9;  // column 97
+    CHECK(through_gap);
+  }
+  SECTION("0.60 m") {
+    LayeredCostmap map(fine(), wallWithGap(90, 102));
+    const auto r = planner.plan(map, start, goal);
+    CHECK(r.status == PlanStatus::kNoPath);
+    CHECK(r.path.empty());
+  }
+}
+
+TEST_CASE("costs push the path away from a person when the detour is cheap", "[core][planner]") {
+  LayeredCostmap map(fine(), {});
+  lisn::AStarPlanner planner;
+  const Vec2 start(1, 5), goal(9, 5), person(5, 5.2);
+  map.social().setEntity({.id = 1, .position = person, .cost_value = 200, .inflation_radius = 1.5, .decay_rate = 1.0});
+  map.update();
+  const auto r = planner.plan(map, start, goal);
+  REQUIRE(r.ok());
+  double closest = 1e9;
+  for (const Vec2& p : r.path) closest = std::min(closest, (p - person).norm());
+  CHECK(closest > 0.8);  // the straight line would pass at 0.2 m
+  lisn::AStarPlanner blind({.cost_weight = 0.0});
+  const auto b = blind.plan(map, start, goal);
+  double blind_closest = 1e9;
+  for (const Vec2& p : b.path) blind_closest = std::min(blind_closest, (p - person).norm());
+  CHECK(blind_closest < 0.25);  // without cost weighting, the straight line
+}
+
+TEST_CASE("start or goal in an obstacle: snapped within the bound, else a reason", "[core][planner]") {
+  lisn::StaticGeometry scene;
+  scene.polygons.push_back({Vec2(4, 4), Vec2(6, 4), Vec2(6, 6), Vec2(4, 6)});
+  LayeredCostmap map(fine(), scene);
+  lisn::AStarPlanner planner;  // snap_radius 1 m
+  // Start 0.1 m inside the block. Its first lethal column is 80 (centre 4.025); a cell is
+  // passable when its centre is > 0.33 m from that, so the nearest is column 73 (centre 3.675,
+  // 0.35 m away), on the start's row.
+  auto r = planner.plan(map, Vec2(4.1, 5.01), Vec2(1, 1));
+  REQUIRE(r.ok());
+  CHECK(r.start_snapped);
+  CHECK(map.costAt(r.path.front()) < lisn::cost::kInscribed);
+  CHECK_THAT(r.path.front().x(), WithinAbs(3.675, 1e-9));
+  CHECK_THAT(r.path.front().y(), WithinAbs(5.025, 1e-9));
+  // The goal in the block's middle is 1 m + 0.33 m from free space: blocked.
+  r = planner.plan(map, Vec2(1, 1), Vec2(5, 5));
+  CHECK(r.status == PlanStatus::kGoalBlocked);
+  r = planner.plan(map, Vec2(-1, 1), Vec2(1, 1));
+  CHECK(r.status == PlanStatus::kStartOutsideMap);
+  r = planner.plan(map, Vec2(1, 1), Vec2(1, 10));
+  CHECK(r.status == PlanStatus::kGoalOutsideMap);
+  CHECK(std::string(lisn::toString(PlanStatus::kGoalBlocked)) == "goal_blocked");
+}
+
+TEST_CASE("an enclosed goal gives no_path, not a crash", "[core][planner]") {
+  lisn::StaticGeometry scene;
+  for (const auto& [a, b] : {std::pair{Vec2(6, 6), Vec2(9, 6)}, {Vec2(9, 6), Vec2(9, 9)}, {Vec2(9, 9), Vec2(6, 9)},
+                             std::pair{Vec2(6, 9), Vec2(6, 6)}})
+    scene.segments.push_back({a, b});
+  LayeredCostmap map(fine(), scene);
+  lisn::AStarPlanner planner;
+  const auto r = planner.plan(map, Vec2(1, 1), Vec2(7.5, 7.5));
+  CHECK(r.status == PlanStatus::kNoPath);
+  CHECK(r.expanded > 1000);  // it searched the reachable space
+}
+
+TEST_CASE("plans are deterministic and reuse their buffers", "[core][planner]") {
+  LayeredCostmap map(fine(), wallWithGap(60, 140));
+  lisn::AStarPlanner planner;
+  lisn::PlanResult a, b;
+  planner.plan(map, Vec2(1, 1), Vec2(9, 9), a);
+  planner.plan(map, Vec2(2, 2), Vec2(8, 1), b);
+  planner.plan(map, Vec2(1, 1), Vec2(9, 9), b);
+  REQUIRE(a.ok());
+  CHECK(a.path == b.path);
+  CHECK(a.cells == b.cells);
+}
+
+TEST_CASE("replanning: on a schedule, when the path's cells change, when the goal moves", "[core][planner]") {
+  LayeredCostmap map(fine(), {});
+  lisn::GlobalPlanner planner({.replan_period_s = 2.0, .replan_cost_change = 50});
+  const Vec2 start(1, 5), goal(9, 5);
+  CHECK(planner.update(map, 0.0, start, goal));  // first plan
+  CHECK_FALSE(planner.update(map, 0.5, start, goal));
+  CHECK(planner.update(map, 2.0, start, goal));  // schedule
+  // A person steps onto the path: cost changes along it → replan now.
+  // (At a cell centre, so that the lethal disc is exactly the cells within 0.5 m of it.)
+  const Vec2 person(5.025, 5.025);
+  map.social().setEntity({.id = 1, .position = person, .cost_value = 254, .inflation_radius = 0.5, .decay_rate = 0.0});
+  map.update();
+  CHECK(planner.needsReplan(map, 2.1, goal));
+  CHECK(planner.update(map, 2.1, start, goal));
+  REQUIRE(planner.result().ok());
+  for (const Vec2& p : planner.result().path) CHECK((p - person).norm() > 0.5);
+  // A change away from the path does not trigger a replan.
+  map.social().setEntity({.id = 2, .position = Vec2(2, 9), .cost_value = 254, .inflation_radius = 0.5, .decay_rate = 0.0});
+  map.update();
+  CHECK_FALSE(planner.needsReplan(map, 2.2, goal));
+  CHECK(planner.needsReplan(map, 2.2, Vec2(9, 6)));  // the goal moved by 1 m
+  CHECK(planner.plans() == 3);
+}
