@@ -21,7 +21,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_library(lisn_warnings INTERFACE)
 target_compile_options(lisn_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
-    -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual -Wnull-dereference>
+    -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual -Wnull-dereference
+    -Wno-missing-field-initializers>  # designated initializers leave fields at their defaults on purpose
   $<$<AND:$<BOOL:${LISN_WARNINGS_AS_ERRORS}>,$<CXX_COMPILER_ID:GNU,Clang>>:-Werror>)
 
 # lisn::core — geometry, social force model, SFM controller (header-only; Eigen only).

@@ -11,7 +11,8 @@ add_executable(lisn_tests
   test_sfm.cpp
   test_controller.cpp
   test_costmap.cpp
-  test_planner.cpp)
+  test_planner.cpp
+  test_metrics.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
 catch_discover_tests(lisn_tests)
 
