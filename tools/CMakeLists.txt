@@ -1,0 +1,3 @@
+# SPDX-License-Identifier: Apache-2.0
+add_executable(lisn_bench_core bench_core.cpp)
+target_link_libraries(lisn_bench_core PRIVATE lisn::core lisn_warnings)
