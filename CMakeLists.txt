@@ -16,6 +16,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES AND PROJECT_IS_TOP_LEV
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(box2d 2.4 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
 
 # Warning flags for LISN's own compiled code only (never exported to consumers).
 add_library(lisn_warnings INTERFACE)
@@ -38,6 +40,23 @@ target_compile_features(lisn_core INTERFACE cxx_std_20)
 target_compile_options(lisn_core INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 
+# lisn::modulation — the slow loop's interface and value types (header-only so far).
+add_library(lisn_modulation INTERFACE)
+add_library(lisn::modulation ALIAS lisn_modulation)
+set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation)
+target_link_libraries(lisn_modulation INTERFACE lisn_core)
+
+# lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. Box2D and
+# nlohmann-json stay private: no public header includes them.
+add_library(lisn_sim STATIC src/sim/world.cpp src/sim/task_loader.cpp src/sim/episode.cpp)
+add_library(lisn::sim ALIAS lisn_sim)
+set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(lisn_sim PUBLIC lisn_modulation PRIVATE box2d::box2d nlohmann_json::nlohmann_json
+                      $<BUILD_INTERFACE:lisn_warnings>)
+target_compile_definitions(lisn_sim PRIVATE
+  LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks"
+  LISN_INSTALL_TASKS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lisn/tasks")
+
 if(LISN_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
@@ -53,7 +72,8 @@ endif()
 
 if(LISN_INSTALL)
   install(DIRECTORY include/lisn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(TARGETS lisn_core EXPORT lisnTargets)
+  install(TARGETS lisn_core lisn_modulation lisn_sim EXPORT lisnTargets)
+  install(DIRECTORY tasks/ DESTINATION ${CMAKE_INSTALL_DATADIR}/lisn/tasks FILES_MATCHING PATTERN "*.json" PATTERN "*.md")
   install(EXPORT lisnTargets NAMESPACE lisn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
   configure_package_config_file(cmake/lisnConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake
     INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)

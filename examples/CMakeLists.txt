@@ -1,3 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
 add_executable(toy_controller toy_controller.cpp)
 target_link_libraries(toy_controller PRIVATE lisn::core lisn_warnings)
+add_executable(run_episode run_episode.cpp)
+target_link_libraries(run_episode PRIVATE lisn::sim lisn_warnings)

@@ -154,7 +154,7 @@ TEST_CASE("success predicates: goal, forbidden regions, follow, timeout", "[core
   spec.forbidden = {"Patient Room 1"};  // the robot crosses x ∈ [2, 4]
   m = lisn::evaluateEpisode(r, kRooms, {}, spec);
   CHECK_FALSE(m.success);
-  CHECK_THAT(m.failure, Contains("entered forbidden region 'Patient Room 1' at t = 2.0"));
+  CHECK_THAT(m.failure, Contains("entered forbidden region 'Patient Room 1' at t = 2 s"));
 
   spec.forbidden.clear();
   spec.goal = SuccessSpec::Goal{.region = "public"};  // the lobby is never entered

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cstdio>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -149,6 +150,12 @@ struct EpisodeMetrics {
 };
 
 namespace metrics_detail {
+// A number as people write it: 4, 37.6, 0.25 (six significant digits).
+inline std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 inline std::string lower(std::string_view s) {
   std::string out(s);
   for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -349,14 +356,14 @@ inline EpisodeMetrics evaluateEpisode(const EpisodeRecord& r, std::span<const Na
     }
     if (!m.time_to_goal_s) why.push_back("never reached the goal");
     else if (*m.time_to_goal_s > success.timeout_s)
-      why.push_back("reached the goal after the timeout (" + std::to_string(*m.time_to_goal_s) + " s > " +
-                    std::to_string(success.timeout_s) + " s)");
+      why.push_back("reached the goal after the timeout (" + metrics_detail::num(*m.time_to_goal_s) + " s > " +
+                    metrics_detail::num(success.timeout_s) + " s)");
   }
   for (const std::string& name : success.forbidden)
     for (const NamedRegion* region : regionsMatching(name, "a forbidden entry of the success predicate"))
       for (std::size_t i = 0; i < n; ++i)
         if (containsPoint(region->polygon, r.robot[i].position)) {
-          why.push_back("entered forbidden region '" + region->label + "' at t = " + std::to_string(r.t[i]) + " s");
+          why.push_back("entered forbidden region '" + region->label + "' at t = " + metrics_detail::num(r.t[i]) + " s");
           break;
         }
   if (success.follow) {
@@ -371,8 +378,8 @@ inline EpisodeMetrics evaluateEpisode(const EpisodeRecord& r, std::span<const Na
     for (std::size_t i = 0; i < n; ++i)
       if ((subject->positions[i] - r.robot[i].position).norm() > success.follow->max_distance) far += dt[i];
     if (far > success.follow->grace_s)
-      why.push_back("was farther than " + std::to_string(success.follow->max_distance) + " m from " + subject->name +
-                    " for " + std::to_string(far) + " s (grace " + std::to_string(success.follow->grace_s) + " s)");
+      why.push_back("was farther than " + metrics_detail::num(success.follow->max_distance) + " m from " + subject->name +
+                    " for " + metrics_detail::num(far) + " s (grace " + metrics_detail::num(success.follow->grace_s) + " s)");
   }
   if (success.max_collisions && m.collisions > *success.max_collisions)
     why.push_back(std::to_string(m.collisions) + " collisions (at most " + std::to_string(*success.max_collisions) + ")");

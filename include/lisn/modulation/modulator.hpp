@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// The slow loop's interface. A Modulator reads an Observation (the instruction, the robot's
+/// state, the time; later the rendered view and the perception stand-ins) and answers with a
+/// Modulation: controller parameters by name, social-costmap entities on tracked people,
+/// a follow target with its band, regions to avoid or prefer, a goal, and its own words.
+///
+/// Timing: the episode runner calls request() at sim time T and applies the reply at
+/// T + latency (from the runner's latency model, or the measured latency), so the fast loop
+/// keeps running on the previous modulation meanwhile. A blocking implementation (rules,
+/// replay) may compute inside request(); an asynchronous one (a VLM on a worker thread)
+/// returns at once and answers through poll()/wait().
+
+#include "lisn/core/costmap.hpp"
+#include "lisn/core/geometry.hpp"
+#include "lisn/core/sfm.hpp"
+#include "lisn/core/sfm_controller.hpp"
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace lisn {
+
+/// A social-costmap entity on a tracked person or object (by its id in the world).
+struct EntityMark {
+  int target_id = 0;
+  std::string label;              ///< what the modulator called it ("doctor", "person")
+  double cost_value = 254.0;      ///< C_base ∈ [0, 254]
+  double inflation_radius = 1.0;  ///< R ∈ [0, 5] m
+  double decay_rate = 2.7685;     ///< λ ∈ [0, 5] 1/m
+};
+
+/// The person to follow and the band to keep.
+struct FollowTarget {
+  int target_id = 0;
+  std::string label;
+  FollowBand band{};
+};
+
+/// A semantic region the modulator marked.
+struct RegionRequest {
+  std::string label;
+  std::vector<Vec2> polygon;
+  RegionMode mode = RegionMode::kAvoid;
+  std::uint8_t cost = cost::kLethal;
+};
+
+/// A validated modulation, applied atomically by the fast loop. Empty optionals and lists
+/// mean "leave as it is"; `replace_entities` / `replace_regions` clear the previous ones first.
+struct Modulation {
+  std::vector<std::pair<std::string, double>> params;  ///< controller parameters by name, in call order
+  std::vector<EntityMark> entities;
+  bool replace_entities = false;
+  std::optional<FollowTarget> follow;
+  std::vector<RegionRequest> regions;
+  bool replace_regions = false;
+  std::optional<Vec2> goal;          ///< map frame
+  std::optional<double> goal_yaw;
+  std::string text;                  ///< the modulator's own words (for the record)
+  std::vector<std::string> notes;    ///< rejected calls and other messages, for the record
+
+  [[nodiscard]] bool empty() const {
+    return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !replace_entities &&
+           !replace_regions;
+  }
+};
+
+/// What the slow loop sees at a request.
+struct Observation {
+  double time_s = 0.0;
+  std::string instruction;
+  RobotState robot{};
+};
+
+/// A modulator's answer to one request.
+struct ModulationReply {
+  double requested_at_s = 0.0;
+  Modulation modulation;
+  std::optional<double> measured_latency_s;  ///< wall seconds of a real call, when there was one
+};
+
+class Modulator {
+ public:
+  virtual ~Modulator() = default;
+  /// A short name for the record ("rules", "vlm", "fixed").
+  [[nodiscard]] virtual std::string name() const = 0;
+  /// Starts a request for `obs`. A newer request supersedes an older one that has not
+  /// answered yet (its reply is dropped).
+  virtual void request(const Observation& obs) = 0;
+  /// A finished reply, if any; never blocks.
+  virtual std::optional<ModulationReply> poll() = 0;
+  /// Blocks until the outstanding request has answered; nothing if none is outstanding.
+  virtual std::optional<ModulationReply> wait() = 0;
+};
+
+/// Base for modulators that answer at once: implement compute().
+class SyncModulator : public Modulator {
+ public:
+  void request(const Observation& obs) override {
+    pending_ = ModulationReply{obs.time_s, compute(obs), std::nullopt};
+  }
+  std::optional<ModulationReply> poll() override { return std::exchange(pending_, std::nullopt); }
+  std::optional<ModulationReply> wait() override { return poll(); }
+
+ protected:
+  virtual Modulation compute(const Observation& obs) = 0;
+
+ private:
+  std::optional<ModulationReply> pending_;
+};
+
+/// Answers every request with the same modulation (tests, ablations, scripted studies).
+class FixedModulator final : public SyncModulator {
+ public:
+  explicit FixedModulator(Modulation m, bool only_first = true) : m_(std::move(m)), only_first_(only_first) {}
+  [[nodiscard]] std::string name() const override { return "fixed"; }
+
+ protected:
+  Modulation compute(const Observation&) override {
+    if (only_first_ && answered_) return {};
+    answered_ = true;
+    return m_;
+  }
+
+ private:
+  Modulation m_;
+  bool only_first_;
+  bool answered_ = false;
+};
+
+}  // namespace lisn

@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// The episode runner: one episode of a task's scenario on a simulated clock. Physics, LiDAR,
+/// control, recording and the slow loop run at their own rates (docs/simulator.md):
+///   physics 50 Hz · LiDAR 10 Hz · fast loop (costmap → planner → SFM controller) 10 Hz ·
+///   recording 10 Hz · modulator every 10 s, its reply applied at request time + latency.
+/// Same task, scenario, repeat and seed ⇒ byte-identical record and metrics.
+
+#include "lisn/core/controller_params.hpp"
+#include "lisn/core/costmap.hpp"
+#include "lisn/core/metrics.hpp"
+#include "lisn/core/planner.hpp"
+#include "lisn/modulation/modulator.hpp"
+#include "lisn/sim/scene.hpp"
+#include "lisn/sim/world.hpp"
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lisn::sim {
+
+/// How long a modulator's reply takes to arrive, in sim time.
+struct LatencyModel {
+  double seconds = 7.09;        ///< fixed latency (the paper's Table III for the modulator)
+  bool use_measured = false;    ///< use the reply's measured wall latency when it has one
+};
+
+struct EpisodeConfig {
+  WorldConfig world{};
+  double control_period_s = 0.1;      ///< fast loop
+  double lidar_period_s = 0.1;
+  double record_period_s = 0.1;
+  double modulation_period_s = 10.0;  ///< the slow loop; first request at t = 0
+  LatencyModel latency{};
+  ControllerParams controller{};
+  PlannerParams planner{};
+  double costmap_resolution_m = 0.1;
+  InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
+  double people_tracking_range_m = 10.0;  ///< people farther away, or behind walls, are not tracked
+  int end_after_collisions = 3;           ///< Arena ends an episode after 3
+  bool use_scenario_goal = true;          ///< navigate to the scenario's goal until a modulation sets one
+  std::optional<double> max_time_s;       ///< overrides the task's timeout (tests, short runs)
+};
+
+/// A modulation as it happened.
+struct ModulationEvent {
+  double requested_at_s = 0.0;
+  double applied_at_s = 0.0;
+  std::string summary;             ///< what was applied
+  std::vector<std::string> notes;  ///< rejected parts and messages
+};
+
+/// The planned path at a replan.
+struct PathSnapshot {
+  double t = 0.0;
+  std::string status;
+  std::vector<Vec2> path;
+};
+
+/// Wall-clock figures of a run (never part of the deterministic output).
+struct EpisodeTiming {
+  double wall_s = 0.0;
+  double control_step_mean_us = 0.0;
+  double control_step_p99_us = 0.0;
+  std::size_t control_steps = 0;
+};
+
+struct EpisodeResult {
+  std::string task;
+  std::string scenario_name;
+  int scenario = 1;               ///< 1-based, in file order
+  int repeat = 0;                 ///< 0-based
+  std::uint64_t seed = 0;         ///< the base seed
+  std::uint64_t episode_seed = 0; ///< derived from task, scenario, repeat and seed
+  std::string modulator;          ///< the modulator's name, or "none"
+  Pose2 robot_start{};
+  EpisodeRecord record;
+  EpisodeMetrics metrics;
+  std::vector<ModulationEvent> modulations;
+  std::vector<PathSnapshot> paths;
+  std::vector<std::string> pedestrian_names;
+  std::vector<std::string> pedestrian_types;
+  std::string end_reason;         ///< "goal_reached", "timeout", "collisions"
+  double sim_time_s = 0.0;
+  EpisodeTiming timing;
+};
+
+/// Runs one episode of `task`'s scenario `scenario_index` (0-based), repeat `repeat`, with
+/// the modulator (may be null: the fast loop alone). Throws std::out_of_range for a bad index.
+EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed,
+                         Modulator* modulator, const EpisodeConfig& config = {});
+
+/// The scenario's initial conditions for a repeat (robot start and pedestrians), randomised
+/// as the task says with a seed derived from `episode_seed`.
+struct InitialConditions {
+  Pose2 robot_start{};
+  std::vector<PedestrianSpec> pedestrians;
+};
+InitialConditions randomizeInitialConditions(const Task& task, const Scenario& scenario, std::uint64_t episode_seed,
+                                             double robot_radius);
+
+/// The seed of an episode, from the base seed, the task's name, the scenario and the repeat.
+std::uint64_t episodeSeed(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed);
+
+/// The deterministic JSON of an episode: config-independent identity, record, metrics,
+/// modulation events and paths. Doubles are printed shortest-round-trip, keys in a fixed order.
+std::string episodeJson(const EpisodeResult& result);
+
+/// The metrics of an episode as a JSON object (null where not applicable).
+std::string metricsJson(const EpisodeMetrics& m);
+
+}  // namespace lisn::sim

@@ -1,0 +1,40 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// Strict loading of scene and task files (docs/tasks.md explains every field). Unknown keys,
+/// wrong types, out-of-range values, polygons that do not close into an area, waypoints or
+/// starts inside walls and objects are errors naming the file, the JSON pointer, the value
+/// and what was expected.
+
+#include "lisn/sim/scene.hpp"
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+namespace lisn::sim {
+
+class TaskError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Loads a scene file. Throws TaskError.
+Scene loadScene(const std::filesystem::path& file);
+
+/// Loads a task file and the scene it names (relative to the task file). Throws TaskError.
+Task loadTask(const std::filesystem::path& file);
+
+/// The directory of the task files shipped with LISN (the source tree's tasks/ for a build
+/// tree, <prefix>/share/lisn/tasks when installed), or the LISN_TASKS_DIR environment
+/// variable when set.
+std::filesystem::path defaultTasksDir();
+
+/// The five LISN tasks in the paper's order.
+inline constexpr const char* kLisnTasks[] = {"follow_doctor", "reception_desk", "public_area", "forklift_hurry",
+                                             "forklift_careful"};
+
+/// A task by name (one of kLisnTasks, looked up in defaultTasksDir()) or by path to a file.
+Task findTask(const std::string& name_or_path);
+
+}  // namespace lisn::sim

@@ -1,0 +1,550 @@
+// SPDX-License-Identifier: Apache-2.0
+// Strict loading of scene and task JSON. Every error names the file, the JSON pointer of the
+// offending value, the value (abridged) and what was expected; nothing is defaulted silently
+// except the optional fields docs/tasks.md lists with their defaults.
+#include "lisn/sim/task_loader.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <initializer_list>
+#include <set>
+#include <sstream>
+
+namespace lisn::sim {
+namespace {
+
+using Json = nlohmann::json;
+
+// A JSON value with where it came from.
+struct Node {
+  const Json& j;
+  std::string pointer;
+  const std::string& file;
+
+  [[noreturn]] void fail(const std::string& expected) const {
+    std::string got = j.dump();
+    if (got.size() > 80) got = got.substr(0, 77) + "...";
+    throw TaskError(file + ": " + (pointer.empty() ? "/" : pointer) + ": expected " + expected + ", got " + got);
+  }
+  [[noreturn]] void problem(const std::string& message) const {
+    throw TaskError(file + ": " + (pointer.empty() ? "/" : pointer) + ": " + message);
+  }
+  Node at(const std::string& key) const { return {j.at(key), pointer + "/" + escape(key), file}; }
+  Node at(std::size_t i) const { return {j.at(i), pointer + "/" + std::to_string(i), file}; }
+  bool has(const std::string& key) const { return j.contains(key); }
+
+  static std::string escape(const std::string& key) {  // RFC 6901
+    std::string out;
+    for (char c : key) out += c == '~' ? "~0" : (c == '/' ? "~1" : std::string(1, c));
+    return out;
+  }
+
+  // An object with exactly these keys allowed; `required` must all be present.
+  const Node& object(std::initializer_list<const char*> required, std::initializer_list<const char*> optional = {}) const {
+    if (!j.is_object()) fail("an object");
+    std::set<std::string> allowed;
+    for (const char* k : required) allowed.insert(k);
+    for (const char* k : optional) allowed.insert(k);
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (!allowed.count(it.key())) {
+        std::string list;
+        for (const auto& k : allowed) list += (list.empty() ? "" : ", ") + k;
+        problem("unknown key '" + it.key() + "' (allowed: " + list + ")");
+      }
+    }
+    for (const char* k : required)
+      if (!j.contains(k)) problem(std::string("missing required key '") + k + "'");
+    return *this;
+  }
+  double number(double lo, double hi, const char* unit = "") const {
+    if (!j.is_number()) fail("a number");
+    const double v = j.get<double>();
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      std::ostringstream os;
+      os << "a number in [" << lo << ", " << hi << "]" << (*unit ? " " : "") << unit;
+      fail(os.str());
+    }
+    return v;
+  }
+  int integer(int lo, int hi) const {
+    if (!j.is_number_integer()) fail("an integer");
+    const auto v = j.get<long long>();
+    if (v < lo || v > hi) fail("an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<int>(v);
+  }
+  bool boolean() const {
+    if (!j.is_boolean()) fail("true or false");
+    return j.get<bool>();
+  }
+  std::string string() const {
+    if (!j.is_string() || j.get<std::string>().empty()) fail("a non-empty string");
+    return j.get<std::string>();
+  }
+  std::string oneOf(std::initializer_list<const char*> options) const {
+    const std::string s = j.is_string() ? j.get<std::string>() : std::string();
+    std::string list;
+    for (const char* o : options) {
+      if (s == o) return s;
+      list += std::string(list.empty() ? "" : " | ") + "\"" + o + "\"";
+    }
+    fail("one of " + list);
+  }
+  const Node& array(std::size_t min_size = 0) const {
+    if (!j.is_array() || j.size() < min_size) fail("an array of at least " + std::to_string(min_size) + " items");
+    return *this;
+  }
+  Vec2 vec2() const {
+    if (!j.is_array() || j.size() != 2 || !j[0].is_number() || !j[1].is_number()) fail("[x, y] in metres");
+    const Vec2 v(j[0].get<double>(), j[1].get<double>());
+    if (!allFinite(v)) fail("finite coordinates");
+    return v;
+  }
+  Pose2 pose() const {
+    if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
+      fail("[x, y, yaw] (metres, metres, radians)");
+    const Pose2 p{Vec2(j[0].get<double>(), j[1].get<double>()), j[2].get<double>()};
+    if (!allFinite(p.position) || !std::isfinite(p.yaw)) fail("finite values");
+    return {p.position, wrapAngle(p.yaw)};
+  }
+  // A polygon: ≥ 3 vertices, non-zero area, no crossing edges; a repeated closing vertex is dropped.
+  std::vector<Vec2> polygon() const {
+    array(3);
+    std::vector<Vec2> out;
+    for (std::size_t i = 0; i < j.size(); ++i) out.push_back(at(i).vec2());
+    if (out.size() > 3 && (out.front() - out.back()).norm() < 1e-12) out.pop_back();
+    if (std::string p = polygonProblem(out); !p.empty()) problem(p);
+    if (std::string p = crossingEdges(out); !p.empty()) problem(p);
+    return out;
+  }
+  static std::string crossingEdges(const std::vector<Vec2>& poly) {
+    auto cross = [](const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); };
+    const std::size_t n = poly.size();
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t k = i + 2; k < n; ++k) {
+        if (i == 0 && k == n - 1) continue;  // adjacent through the closing edge
+        const Vec2 &a = poly[i], &b = poly[(i + 1) % n], &c = poly[k], &d = poly[(k + 1) % n];
+        const double d1 = cross(b - a, c - a), d2 = cross(b - a, d - a), d3 = cross(d - c, a - c), d4 = cross(d - c, b - c);
+        if (((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0)) && d1 != 0 && d2 != 0 && d3 != 0 && d4 != 0)
+          return "the polygon does not close into a simple area: edges " + std::to_string(i) + " and " +
+                 std::to_string(k) + " cross";
+      }
+    return {};
+  }
+};
+
+Json readJson(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw TaskError(file.string() + ": cannot open the file");
+  try {
+    return Json::parse(in);
+  } catch (const Json::parse_error& e) {
+    throw TaskError(file.string() + ": not valid JSON: " + e.what());
+  }
+}
+
+Waypoint readWaypoint(const Node& n) {
+  Waypoint w;
+  if (n.j.is_array()) {
+    w.position = n.vec2();
+    return w;
+  }
+  n.object({"at"}, {"radius_m", "wait_s"});
+  w.position = n.at("at").vec2();
+  if (n.has("radius_m")) w.radius = n.at("radius_m").number(0.05, 10.0, "m");
+  if (n.has("wait_s")) w.wait_s = n.at("wait_s").number(0.0, 3600.0, "s");
+  return w;
+}
+
+RouteMode readMode(const Node& n) {
+  const std::string m = n.oneOf({"loop", "pingpong", "once", "random"});
+  if (m == "pingpong") return RouteMode::kPingPong;
+  if (m == "once") return RouteMode::kOnce;
+  if (m == "random") return RouteMode::kRandom;
+  return RouteMode::kLoop;
+}
+
+const std::set<std::string> kPersonTypes{"doctor", "nurse", "visitor", "patient", "cleaner", "worker", "receptionist"};
+
+PedestrianSpec readPedestrian(const Node& n) {
+  n.object({"name", "type", "start"}, {"appearance", "radius_m", "speed_mps", "route", "mode", "robot_as", "group"});
+  PedestrianSpec p;
+  p.name = n.at("name").string();
+  p.type = n.at("type").string();
+  if (!kPersonTypes.count(p.type))
+    n.at("type").fail("one of doctor, nurse, visitor, patient, cleaner, worker, receptionist");
+  if (n.has("appearance")) p.appearance = n.at("appearance").string();
+  p.start = n.at("start").vec2();
+  if (n.has("radius_m")) p.radius = n.at("radius_m").number(0.1, 1.0, "m");
+  if (n.has("speed_mps")) p.speed = n.at("speed_mps").number(0.0, 3.0, "m/s");
+  if (n.has("route")) {
+    const Node r = n.at("route");
+    r.array();
+    for (std::size_t i = 0; i < r.j.size(); ++i) p.route.push_back(readWaypoint(r.at(i)));
+  }
+  if (n.has("mode")) p.mode = readMode(n.at("mode"));
+  if (n.has("robot_as")) p.robot_as_person = n.at("robot_as").oneOf({"person", "obstacle"}) == "person";
+  if (n.has("group")) p.group = n.at("group").integer(0, 1000000);
+  return p;
+}
+
+double clearanceFromStatic(const Scene& s, const Vec2& p) {
+  double best = std::numeric_limits<double>::infinity();
+  auto seg = [&](const Vec2& a, const Vec2& b) {
+    const Vec2 ab = b - a;
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (a + t * ab - p).norm());
+  };
+  for (const Wall& w : s.walls) seg(w.a, w.b);
+  for (const SceneObject& o : s.objects) {
+    if (containsPoint(o.polygon, p)) return 0.0;
+    for (std::size_t k = 0; k < o.polygon.size(); ++k) seg(o.polygon[k], o.polygon[(k + 1) % o.polygon.size()]);
+  }
+  return best;
+}
+
+bool insideBounds(const Scene& s, const Vec2& p) {
+  return p.x() > s.bounds_min.x() && p.y() > s.bounds_min.y() && p.x() < s.bounds_max.x() && p.y() < s.bounds_max.y();
+}
+
+// A pedestrian's start and waypoints must be inside the map and clear of walls and objects.
+void checkPedestrian(const Scene& s, const PedestrianSpec& p, const Node& n) {
+  if (!insideBounds(s, p.start)) n.at("start").problem("the start is outside the scene's bounds");
+  if (clearanceFromStatic(s, p.start) < p.radius)
+    n.at("start").problem("the start of '" + p.name + "' is inside (or within its radius of) a wall or object");
+  for (std::size_t i = 0; i < p.route.size(); ++i) {
+    const Node w = n.at("route").at(i);
+    if (!insideBounds(s, p.route[i].position)) w.problem("waypoint outside the scene's bounds");
+    if (clearanceFromStatic(s, p.route[i].position) < p.radius)
+      w.problem("waypoint " + std::to_string(i) + " of '" + p.name + "' is inside (or within its radius of) a wall or object");
+  }
+}
+
+bool convex(const std::vector<Vec2>& poly) {
+  int sign = 0;
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    const Vec2 a = poly[(i + 1) % poly.size()] - poly[i];
+    const Vec2 b = poly[(i + 2) % poly.size()] - poly[(i + 1) % poly.size()];
+    const double c = a.x() * b.y() - a.y() * b.x();
+    if (std::abs(c) < 1e-12) continue;
+    const int s = c > 0 ? 1 : -1;
+    if (sign != 0 && s != sign) return false;
+    sign = s;
+  }
+  return true;
+}
+
+Scene parseScene(const Json& root, const std::string& file) {
+  const Node n{root, "", file};
+  n.object({"name", "bounds", "walls"}, {"description", "objects", "dynamic_objects", "regions", "pedestrian_sets"});
+  Scene s;
+  s.file = file;
+  s.name = n.at("name").string();
+  const Node b = n.at("bounds");
+  b.object({"min", "max"});
+  s.bounds_min = b.at("min").vec2();
+  s.bounds_max = b.at("max").vec2();
+  if (!(s.bounds_max.x() > s.bounds_min.x() && s.bounds_max.y() > s.bounds_min.y()))
+    b.problem("bounds.max must exceed bounds.min in x and y");
+  if ((s.bounds_max - s.bounds_min).maxCoeff() > 500.0) b.problem("bounds larger than 500 m are not supported");
+
+  const Node walls = n.at("walls");
+  walls.array(1);
+  for (std::size_t i = 0; i < walls.j.size(); ++i) {
+    const Node w = walls.at(i);
+    w.object({}, {"from", "to", "polyline", "thickness_m"});
+    const double thickness = w.has("thickness_m") ? w.at("thickness_m").number(0.01, 2.0, "m") : 0.15;
+    if (w.has("polyline")) {
+      if (w.has("from") || w.has("to")) w.problem("a wall has either 'polyline' or 'from'/'to', not both");
+      const Node pl = w.at("polyline");
+      pl.array(2);
+      for (std::size_t k = 0; k + 1 < pl.j.size(); ++k) s.walls.push_back({pl.at(k).vec2(), pl.at(k + 1).vec2(), thickness});
+    } else {
+      if (!w.has("from") || !w.has("to")) w.problem("a wall needs 'from' and 'to' (or a 'polyline')");
+      s.walls.push_back({w.at("from").vec2(), w.at("to").vec2(), thickness});
+    }
+  }
+  std::set<std::string> names;
+  auto unique = [&](const Node& where, const std::string& name) {
+    if (!names.insert(name).second) where.problem("the name '" + name + "' is used twice");
+  };
+  if (n.has("objects")) {
+    const Node objs = n.at("objects");
+    objs.array();
+    for (std::size_t i = 0; i < objs.j.size(); ++i) {
+      const Node o = objs.at(i);
+      o.object({"name", "type", "polygon"}, {"height_m", "color"});
+      SceneObject obj;
+      obj.name = o.at("name").string();
+      unique(o.at("name"), obj.name);
+      obj.type = o.at("type").string();
+      obj.polygon = o.at("polygon").polygon();
+      if (o.has("height_m")) obj.height_m = o.at("height_m").number(0.0, 20.0, "m");
+      if (o.has("color")) obj.color = o.at("color").string();
+      s.objects.push_back(std::move(obj));
+    }
+  }
+  if (n.has("dynamic_objects")) {
+    const Node objs = n.at("dynamic_objects");
+    objs.array();
+    for (std::size_t i = 0; i < objs.j.size(); ++i) {
+      const Node o = objs.at(i);
+      o.object({"name", "type", "footprint", "start"}, {"speed_mps", "route", "mode", "height_m", "color"});
+      DynamicObjectSpec d;
+      d.name = o.at("name").string();
+      unique(o.at("name"), d.name);
+      d.type = o.at("type").string();
+      d.footprint = o.at("footprint").polygon();
+      if (d.footprint.size() > 8 || !convex(d.footprint))
+        o.at("footprint").problem("a dynamic object's footprint must be convex with at most 8 vertices");
+      d.start = o.at("start").pose();
+      if (o.has("speed_mps")) d.speed = o.at("speed_mps").number(0.0, 5.0, "m/s");
+      if (o.has("route")) {
+        const Node r = o.at("route");
+        r.array();
+        for (std::size_t k = 0; k < r.j.size(); ++k) d.route.push_back(readWaypoint(r.at(k)));
+      }
+      if (o.has("mode")) d.mode = readMode(o.at("mode"));
+      if (o.has("height_m")) d.height_m = o.at("height_m").number(0.0, 20.0, "m");
+      if (o.has("color")) d.color = o.at("color").string();
+      s.dynamic_objects.push_back(std::move(d));
+    }
+  }
+  if (n.has("regions")) {
+    const Node regs = n.at("regions");
+    regs.array();
+    std::set<std::string> labels;
+    for (std::size_t i = 0; i < regs.j.size(); ++i) {
+      const Node r = regs.at(i);
+      r.object({"label", "category"}, {"polygon", "rect"});
+      NamedRegion reg;
+      reg.label = r.at("label").string();
+      if (!labels.insert(reg.label).second) r.at("label").problem("the region label '" + reg.label + "' is used twice");
+      reg.category = r.at("category").string();
+      if (r.has("polygon") == r.has("rect")) r.problem("a region needs exactly one of 'polygon' or 'rect'");
+      if (r.has("rect")) {
+        const Node rect = r.at("rect");
+        if (!rect.j.is_array() || rect.j.size() != 4) rect.fail("[x0, y0, x1, y1] with x0 < x1 and y0 < y1");
+        double v[4];
+        for (std::size_t k = 0; k < 4; ++k) v[k] = rect.at(k).number(-1e4, 1e4, "m");
+        if (!(v[0] < v[2] && v[1] < v[3])) rect.fail("[x0, y0, x1, y1] with x0 < x1 and y0 < y1");
+        const auto rc = rectangle(v[0], v[1], v[2], v[3]);
+        reg.polygon.assign(rc.begin(), rc.end());
+      } else {
+        reg.polygon = r.at("polygon").polygon();
+      }
+      s.regions.push_back(std::move(reg));
+    }
+  }
+  if (n.has("pedestrian_sets")) {
+    const Node sets = n.at("pedestrian_sets");
+    if (!sets.j.is_object()) sets.fail("an object of named pedestrian lists");
+    for (auto it = sets.j.begin(); it != sets.j.end(); ++it) {
+      const Node list = sets.at(it.key());
+      list.array();
+      std::vector<PedestrianSpec> peds;
+      std::set<std::string> ped_names;
+      for (std::size_t i = 0; i < list.j.size(); ++i) {
+        const Node pn = list.at(i);
+        PedestrianSpec p = readPedestrian(pn);
+        if (!ped_names.insert(p.name).second) pn.at("name").problem("the pedestrian name '" + p.name + "' is used twice in this set");
+        peds.push_back(std::move(p));
+      }
+      s.pedestrian_sets[it.key()] = std::move(peds);
+    }
+  }
+  // Geometry checks that need the whole scene.
+  for (const auto& [set, peds] : s.pedestrian_sets) {
+    const Node list = n.at("pedestrian_sets").at(set);
+    for (std::size_t i = 0; i < peds.size(); ++i) checkPedestrian(s, peds[i], list.at(i));
+  }
+  return s;
+}
+
+bool regionNamed(const Scene& s, const std::string& name) {
+  return std::any_of(s.regions.begin(), s.regions.end(), [&](const NamedRegion& r) { return r.label == name || r.category == name; });
+}
+
+Task parseTask(const Json& root, const std::string& file, const std::filesystem::path& path) {
+  const Node n{root, "", file};
+  n.object({"title", "instruction", "scene", "scenarios", "repeats", "timeout_s", "success"},
+           {"description", "randomization", "scoring"});
+  Task t;
+  t.file = path;
+  t.name = path.stem().string();
+  t.title = n.at("title").string();
+  t.instruction = n.at("instruction").string();
+  const std::filesystem::path scene_file = path.parent_path() / n.at("scene").string();
+  t.scene = loadScene(scene_file);
+  t.repeats = n.at("repeats").integer(1, 1000);
+  t.success.timeout_s = n.at("timeout_s").number(1.0, 3600.0, "s");
+
+  if (n.has("randomization")) {
+    const Node r = n.at("randomization");
+    r.object({}, {"start_xy_m", "start_yaw_rad", "pedestrian_speed_frac", "pedestrian_start_offset_m"});
+    if (r.has("start_xy_m")) t.randomization.start_xy_m = r.at("start_xy_m").number(0.0, 5.0, "m");
+    if (r.has("start_yaw_rad")) t.randomization.start_yaw_rad = r.at("start_yaw_rad").number(0.0, kPi, "rad");
+    if (r.has("pedestrian_speed_frac")) t.randomization.pedestrian_speed_frac = r.at("pedestrian_speed_frac").number(0.0, 0.9);
+    if (r.has("pedestrian_start_offset_m"))
+      t.randomization.pedestrian_start_offset_m = r.at("pedestrian_start_offset_m").number(0.0, 5.0, "m");
+  }
+
+  const Node sc = n.at("success");
+  sc.object({}, {"goal", "forbidden", "follow", "max_collisions"});
+  if (sc.has("goal")) {
+    const Node g = sc.at("goal");
+    g.object({}, {"point", "region", "radius_m"});
+    SuccessSpec::Goal goal;
+    if (g.has("point")) goal.point = g.at("point").vec2();
+    if (g.has("region")) {
+      goal.region = g.at("region").string();
+      if (!regionNamed(t.scene, *goal.region)) g.at("region").problem("no region of the scene has this label or category");
+    }
+    if (!goal.point && !goal.region) g.problem("a goal needs a 'point' or a 'region'");
+    if (g.has("radius_m")) goal.radius = g.at("radius_m").number(0.05, 20.0, "m");
+    t.success.goal = goal;
+  }
+  if (sc.has("forbidden")) {
+    const Node f = sc.at("forbidden");
+    f.array();
+    for (std::size_t i = 0; i < f.j.size(); ++i) {
+      const std::string name = f.at(i).string();
+      if (!regionNamed(t.scene, name)) f.at(i).problem("no region of the scene has the label or category '" + name + "'");
+      t.success.forbidden.push_back(name);
+    }
+  }
+  if (sc.has("follow")) {
+    const Node f = sc.at("follow");
+    f.object({"subject"}, {"max_distance_m", "grace_s"});
+    SuccessSpec::Follow follow;
+    follow.subject = f.at("subject").string();
+    if (f.has("max_distance_m")) follow.max_distance = f.at("max_distance_m").number(0.1, 50.0, "m");
+    if (f.has("grace_s")) follow.grace_s = f.at("grace_s").number(0.0, 3600.0, "s");
+    t.success.follow = follow;
+  }
+  if (sc.has("max_collisions")) t.success.max_collisions = sc.at("max_collisions").integer(0, 1000);
+
+  if (n.has("scoring")) {
+    const Node s = n.at("scoring");
+    s.object({}, {"subjects", "regions"});
+    if (s.has("subjects")) {
+      const Node subs = s.at("subjects");
+      subs.array();
+      for (std::size_t i = 0; i < subs.j.size(); ++i) {
+        const Node r = subs.at(i);
+        r.object({"subject", "kind"}, {"d_opt_m", "width_m", "d_safe_m", "k", "weight"});
+        SubjectRule rule;
+        rule.subject = r.at("subject").string();
+        rule.kind = r.at("kind").oneOf({"u_curve", "distance_penalty"}) == "u_curve" ? SubjectRule::Kind::kUCurve
+                                                                                    : SubjectRule::Kind::kDistancePenalty;
+        if (r.has("d_opt_m")) rule.d_opt = r.at("d_opt_m").number(0.0, 20.0, "m");
+        if (r.has("width_m")) rule.width = r.at("width_m").number(0.01, 20.0, "m");
+        if (r.has("d_safe_m")) rule.d_safe = r.at("d_safe_m").number(0.01, 20.0, "m");
+        if (r.has("k")) rule.k = r.at("k").number(0.0, 100.0);
+        if (r.has("weight")) rule.weight = r.at("weight").number(0.0, 1000.0);
+        t.scoring.subjects.push_back(rule);
+      }
+    }
+    if (s.has("regions")) {
+      const Node regs = s.at("regions");
+      regs.array();
+      for (std::size_t i = 0; i < regs.j.size(); ++i) {
+        const Node r = regs.at(i);
+        r.object({"region"}, {"vp", "pw", "time_multiplier_per_s", "max_penalty"});
+        RegionRule rule;
+        rule.region = r.at("region").string();
+        if (!regionNamed(t.scene, rule.region)) r.at("region").problem("no region of the scene has this label or category");
+        if (r.has("vp")) rule.vp = r.at("vp").number(-1000.0, 0.0);
+        if (r.has("pw")) rule.pw = r.at("pw").number(0.0, 1000.0);
+        if (r.has("time_multiplier_per_s")) rule.time_multiplier_per_s = r.at("time_multiplier_per_s").number(0.0, 1000.0);
+        if (r.has("max_penalty")) rule.max_penalty = r.at("max_penalty").number(-1000.0, 0.0);
+        t.scoring.regions.push_back(rule);
+      }
+    }
+  }
+
+  const Node scs = n.at("scenarios");
+  scs.array(1);
+  std::set<std::string> scenario_names;
+  for (std::size_t i = 0; i < scs.j.size(); ++i) {
+    const Node s = scs.at(i);
+    s.object({"name", "robot_start"}, {"goal", "pedestrians", "extra_pedestrians", "description"});
+    Scenario scenario;
+    scenario.name = s.at("name").string();
+    if (!scenario_names.insert(scenario.name).second) s.at("name").problem("the scenario name is used twice");
+    scenario.robot_start = s.at("robot_start").pose();
+    if (!insideBounds(t.scene, scenario.robot_start.position)) s.at("robot_start").problem("the robot start is outside the scene");
+    if (clearanceFromStatic(t.scene, scenario.robot_start.position) < 0.3)
+      s.at("robot_start").problem("the robot start is inside (or within 0.3 m of) a wall or object");
+    if (s.has("goal")) {
+      scenario.goal = s.at("goal").pose();
+      if (!insideBounds(t.scene, scenario.goal->position)) s.at("goal").problem("the goal is outside the scene");
+    }
+    if (s.has("pedestrians")) {
+      scenario.pedestrian_set = s.at("pedestrians").string();
+      const auto it = t.scene.pedestrian_sets.find(scenario.pedestrian_set);
+      if (it == t.scene.pedestrian_sets.end()) {
+        std::string known;
+        for (const auto& [name, _] : t.scene.pedestrian_sets) known += (known.empty() ? "" : ", ") + name;
+        s.at("pedestrians").problem("the scene has no pedestrian set '" + scenario.pedestrian_set + "' (sets: " + known + ")");
+      }
+      scenario.pedestrians = it->second;
+    }
+    if (s.has("extra_pedestrians")) {
+      const Node extra = s.at("extra_pedestrians");
+      extra.array();
+      for (std::size_t k = 0; k < extra.j.size(); ++k) {
+        PedestrianSpec p = readPedestrian(extra.at(k));
+        checkPedestrian(t.scene, p, extra.at(k));
+        for (const PedestrianSpec& q : scenario.pedestrians)
+          if (q.name == p.name) extra.at(k).at("name").problem("the pedestrian name '" + p.name + "' is already in the scenario");
+        scenario.pedestrians.push_back(std::move(p));
+      }
+    }
+    if (t.success.follow) {
+      const bool present = std::any_of(scenario.pedestrians.begin(), scenario.pedestrians.end(), [&](const PedestrianSpec& p) {
+        return p.name == t.success.follow->subject || p.type == t.success.follow->subject;
+      });
+      if (!present) s.problem("the follow subject '" + t.success.follow->subject + "' is not among this scenario's pedestrians");
+    }
+    t.scenarios.push_back(std::move(scenario));
+  }
+  return t;
+}
+
+}  // namespace
+
+Scene loadScene(const std::filesystem::path& file) { return parseScene(readJson(file), file.string()); }
+
+Task loadTask(const std::filesystem::path& file) { return parseTask(readJson(file), file.string(), file); }
+
+std::filesystem::path defaultTasksDir() {
+  if (const char* env = std::getenv("LISN_TASKS_DIR"); env && *env) return env;
+#ifdef LISN_SOURCE_TASKS_DIR
+  if (std::filesystem::exists(LISN_SOURCE_TASKS_DIR)) return LISN_SOURCE_TASKS_DIR;
+#endif
+#ifdef LISN_INSTALL_TASKS_DIR
+  return LISN_INSTALL_TASKS_DIR;
+#else
+  return "tasks";
+#endif
+}
+
+Task findTask(const std::string& name_or_path) {
+  const std::filesystem::path as_path(name_or_path);
+  if (as_path.extension() == ".json" || name_or_path.find('/') != std::string::npos) return loadTask(as_path);
+  const std::filesystem::path file = defaultTasksDir() / (name_or_path + ".json");
+  if (!std::filesystem::exists(file)) {
+    std::string known;
+    for (const char* t : kLisnTasks) known += (known.empty() ? "" : ", ") + std::string(t);
+    throw TaskError("unknown task '" + name_or_path + "' (no " + file.string() + "); known tasks: " + known +
+                    ", or give a path to a task .json file");
+  }
+  return loadTask(file);
+}
+
+}  // namespace lisn::sim
