@@ -12,8 +12,10 @@ add_executable(lisn_tests
   test_controller.cpp
   test_costmap.cpp
   test_planner.cpp
-  test_metrics.cpp)
-target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
+  test_metrics.cpp
+  test_sim.cpp
+  test_tasks.cpp)
+target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::sim nlohmann_json::nlohmann_json lisn_warnings)
 catch_discover_tests(lisn_tests)
 
 # The consumer: an outside project builds against LISN via find_package (from an installed

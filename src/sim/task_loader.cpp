@@ -116,8 +116,8 @@ struct Node {
     std::vector<Vec2> out;
     for (std::size_t i = 0; i < j.size(); ++i) out.push_back(at(i).vec2());
     if (out.size() > 3 && (out.front() - out.back()).norm() < 1e-12) out.pop_back();
+    if (std::string p = crossingEdges(out); !p.empty()) problem(p);  // first: a bow-tie also has zero area
     if (std::string p = polygonProblem(out); !p.empty()) problem(p);
-    if (std::string p = crossingEdges(out); !p.empty()) problem(p);
     return out;
   }
   static std::string crossingEdges(const std::vector<Vec2>& poly) {

@@ -282,7 +282,7 @@ struct World::Impl : public b2ContactListener {
           const Vec2 q = closestPointOnSegment(p.position, a, b);
           if ((q - p.position).squaredNorm() < range * range) obstacle_points.push_back(q);
         }
-      if (!spec.robot_as_person) {  // the robot's nearest surface point as an obstacle
+      {  // The robot's body is an obstacle to everyone; those who see it as a person add its social force.
         const Vec2 d = p.position - robot_agent.position;
         const double n = d.norm();
         if (n - robot_agent.radius < range)

@@ -46,7 +46,10 @@ struct WorldConfig {
   double physics_dt_s = 0.02;  ///< 50 Hz
   RobotSpec robot{};
   LidarSpec lidar{};
-  SfmParams pedestrian_sfm{};  ///< lightsfm's defaults
+  /// Pedestrians' model: lightsfm's defaults, with the obstacle terms summed (upstream
+  /// lightsfm's current rule) — a mean over a few wall points and the robot's body would dilute
+  /// the robot's push and let people walk through it.
+  SfmParams pedestrian_sfm{.obstacle_force_mode = ObstacleForceMode::kSum};
   double pedestrian_obstacle_range_m = 2.0;  ///< walls farther than this do not push pedestrians
 };
 

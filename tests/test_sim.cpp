@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: Apache-2.0
+// The simulator's parts on small hand-made scenes: ray casts, visibility, pedestrians and
+// their routes, contacts, the robot's limits; then episodes: determinism (also across
+// threads), modulation timing, and one plain-SFM scenario per LISN task.
+#include "lisn/sim/episode.hpp"
+#include "lisn/sim/task_loader.hpp"
+#include "lisn/sim/world.hpp"
+
+#include <catch2/catch.hpp>
+
+#include <thread>
+
+using Catch::Matchers::WithinAbs;
+using lisn::Vec2;
+using namespace lisn::sim;
+
+namespace {
+
+// A 20 m × 20 m box centred on the origin with one wall across x = 5 from y = −5 to 5.
+Scene boxScene() {
+  Scene s;
+  s.name = "box";
+  s.bounds_min = Vec2(-10.5, -10.5);
+  s.bounds_max = Vec2(10.5, 10.5);
+  const Vec2 c[4] = {Vec2(-10, -10), Vec2(10, -10), Vec2(10, 10), Vec2(-10, 10)};
+  for (int i = 0; i < 4; ++i) s.walls.push_back({c[i], c[(i + 1) % 4]});
+  s.walls.push_back({Vec2(5, -5), Vec2(5, 5)});
+  return s;
+}
+
+PedestrianSpec walker(std::string name, Vec2 start, std::vector<Waypoint> route, RouteMode mode) {
+  PedestrianSpec p;
+  p.name = std::move(name);
+  p.type = "visitor";
+  p.start = start;
+  p.route = std::move(route);
+  p.mode = mode;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("a ray cast against a known wall gives the known range", "[sim]") {
+  const Scene scene = boxScene();
+  World world(scene, {Vec2(0, 0), 0.0}, {}, WorldConfig{}, 1);
+  // Straight ahead the wall at x = 5 is 5 m away (Box2D computes in float: ~1e-6 relative).
+  CHECK_THAT(world.castRay(Vec2(0, 0), 0.0, 30.0, true), WithinAbs(5.0, 1e-5));
+  // At 45° the ray reaches x = 5 at y = 5, the wall's end: 5√2.
+  CHECK_THAT(world.castRay(Vec2(0, 0), lisn::kPi / 4 - 1e-4, 30.0, true), WithinAbs(5.0 * std::sqrt(2.0) / std::cos(1e-4), 1e-3));
+  // Backwards, the outer wall at x = −10.
+  CHECK_THAT(world.castRay(Vec2(0, 0), lisn::kPi, 30.0, true), WithinAbs(10.0, 1e-5));
+  // Nothing within 3 m: the range.
+  CHECK(world.castRay(Vec2(0, 0), 0.0, 3.0, true) == 3.0);
+
+  SECTION("the LiDAR's middle beam of 721 over 270° looks straight ahead") {
+    WorldConfig cfg;
+    cfg.lidar.beams = 721;
+    World w(scene, {Vec2(0, 0), 0.0}, {}, cfg, 1);
+    LidarScan scan;
+    w.scan(scan);
+    REQUIRE(scan.ranges.size() == 721);
+    CHECK_THAT(scan.ranges[360], WithinAbs(5.0, 1e-4));
+    CHECK_THAT(scan.points[360].x(), WithinAbs(5.0, 1e-4));
+    // The first beam looks 135° to the right: towards (−1, −1)/√2, it meets y = −10 at 10√2.
+    CHECK_THAT(scan.ranges[0], WithinAbs(10.0 * std::sqrt(2.0), 1e-3));
+  }
+  SECTION("seeded noise is reproducible and dropout returns the range") {
+    WorldConfig cfg;
+    cfg.lidar.noise_sd_m = 0.05;
+    cfg.lidar.dropout = 0.5;
+    World a(scene, {Vec2(0, 0), 0.0}, {}, cfg, 9), b(scene, {Vec2(0, 0), 0.0}, {}, cfg, 9);
+    LidarScan sa, sb;
+    a.scan(sa);
+    b.scan(sb);
+    CHECK(sa.ranges == sb.ranges);
+    const auto dropped = std::count(sa.ranges.begin(), sa.ranges.end(), 30.0f);
+    CHECK(dropped > 250);  // about half of 720
+    CHECK(dropped < 470);
+  }
+}
+
+TEST_CASE("line of sight and occlusion by walls, not by people", "[sim]") {
+  const Scene scene = boxScene();
+  const std::vector<PedestrianSpec> peds{walker("Visitor_1", Vec2(7, 0), {}, RouteMode::kLoop),
+                                         walker("Visitor_2", Vec2(2, 0), {}, RouteMode::kLoop)};
+  World world(scene, {Vec2(0, 0), 0.0}, peds, WorldConfig{}, 1);
+  CHECK_FALSE(world.lineOfSight(Vec2(0, 0), Vec2(7, 0)));  // behind the wall
+  CHECK(world.lineOfSight(Vec2(0, 0), Vec2(2, 0)));
+  CHECK(world.lineOfSight(Vec2(0, 0), Vec2(0, 7)));
+  // A ray that includes people stops at Visitor_2's surface (2 − 0.3); without people, the wall.
+  CHECK_THAT(world.castRay(Vec2(0, 0), 0.0, 30.0, true), WithinAbs(1.7, 1e-4));
+  CHECK_THAT(world.castRay(Vec2(0, 0), 0.0, 30.0, false), WithinAbs(5.0, 1e-4));
+}
+
+TEST_CASE("a pedestrian reaches its waypoints in order", "[sim]") {
+  const Scene scene = boxScene();
+  const std::vector<Waypoint> route{{Vec2(-6, 0), 0.3, 0.0}, {Vec2(-6, 6), 0.3, 1.0}, {Vec2(0, 6), 0.3, 0.0}};
+  const std::vector<PedestrianSpec> peds{walker("Visitor_1", Vec2(0, -6), route, RouteMode::kOnce)};
+  World world(scene, {Vec2(8, 8), 0.0}, peds, WorldConfig{}, 1);
+  std::vector<std::size_t> order{world.pedestrians()[0].waypoint};
+  double waited = 0.0;
+  for (int i = 0; i < 50 * 60 && !world.pedestrians()[0].finished; ++i) {
+    world.step();
+    const auto& p = world.pedestrians()[0];
+    if (p.waypoint != order.back()) order.push_back(p.waypoint);
+    if (p.waiting_s > 0.0) waited += 0.02;
+  }
+  const auto& p = world.pedestrians()[0];
+  CHECK(p.finished);
+  CHECK(order == std::vector<std::size_t>{0, 1, 2});
+  CHECK((p.position - Vec2(0, 6)).norm() <= 0.3 + 0.05);
+  CHECK_THAT(waited, WithinAbs(1.0, 0.05));  // the 1 s wait at the second waypoint
+
+  SECTION("loop and ping-pong modes") {
+    const std::vector<Waypoint> two{{Vec2(-6, 0), 0.4, 0.0}, {Vec2(-6, 4), 0.4, 0.0}, {Vec2(-2, 4), 0.4, 0.0}};
+    const std::vector<PedestrianSpec> ps{walker("Visitor_1", Vec2(-2, 0), two, RouteMode::kLoop),
+                                         walker("Visitor_2", Vec2(-2, -8), two, RouteMode::kPingPong)};
+    World w(scene, {Vec2(8, 8), 0.0}, ps, WorldConfig{}, 1);
+    std::vector<std::size_t> loop{0}, pingpong{0};
+    for (int i = 0; i < 50 * 60; ++i) {
+      w.step();
+      if (w.pedestrians()[0].waypoint != loop.back()) loop.push_back(w.pedestrians()[0].waypoint);
+      if (w.pedestrians()[1].waypoint != pingpong.back()) pingpong.push_back(w.pedestrians()[1].waypoint);
+    }
+    REQUIRE(loop.size() >= 5);
+    CHECK(std::vector<std::size_t>(loop.begin(), loop.begin() + 5) == std::vector<std::size_t>{0, 1, 2, 0, 1});
+    REQUIRE(pingpong.size() >= 5);
+    CHECK(std::vector<std::size_t>(pingpong.begin(), pingpong.begin() + 5) == std::vector<std::size_t>{0, 1, 2, 1, 0});
+  }
+}
+
+TEST_CASE("a collision is recorded once per contact", "[sim]") {
+  const Scene scene = boxScene();
+  World world(scene, {Vec2(3, 0), 0.0}, {}, WorldConfig{}, 1);
+  world.setCommand(1.0, 0.0);  // into the wall at x = 5
+  for (int i = 0; i < 150; ++i) world.step();  // 3 s: touching most of the time
+  REQUIRE(world.collisions().size() == 1);
+  CHECK(world.collisions()[0].kind == lisn::CollisionEvent::Kind::kObstacle);
+  CHECK(world.collisions()[0].other_name == "wall");
+  CHECK(world.robot().pose.position.x() < 5.0 - 0.267 + 0.01);  // never through the wall
+  world.setCommand(-1.0, 0.0);
+  for (int i = 0; i < 50; ++i) world.step();
+  CHECK(world.activeContacts() == 0);
+  world.setCommand(1.0, 0.0);
+  for (int i = 0; i < 100; ++i) world.step();
+  CHECK(world.collisions().size() == 2);  // a second, separate contact
+
+  SECTION("robot–person contacts name the person") {
+    const std::vector<PedestrianSpec> peds{walker("Nurse_1", Vec2(0, 0), {}, RouteMode::kLoop)};
+    World w(scene, {Vec2(-3, 0), 0.0}, peds, WorldConfig{}, 1);
+    w.setCommand(1.5, 0.0);
+    for (int i = 0; i < 150; ++i) w.step();
+    REQUIRE_FALSE(w.collisions().empty());
+    CHECK(w.collisions()[0].kind == lisn::CollisionEvent::Kind::kPerson);
+    CHECK(w.collisions()[0].other_name == "Nurse_1");
+  }
+}
+
+TEST_CASE("the robot's hardware limits win", "[sim]") {
+  const Scene scene = boxScene();
+  World world(scene, {Vec2(-8, -8), 0.0}, {}, WorldConfig{}, 1);
+  world.setCommand(10.0, 10.0);  // clamped to 2 m/s and 4 rad/s, reached under 4 m/s² and 8 rad/s²
+  for (int i = 0; i < 5; ++i) world.step();  // 0.1 s
+  CHECK_THAT(world.robot().angular_velocity, WithinAbs(0.8, 1e-4));
+  for (int i = 0; i < 100; ++i) world.step();
+  CHECK_THAT(world.robot().angular_velocity, WithinAbs(4.0, 1e-4));
+  CHECK(std::abs(world.robot().linear_velocity) <= 2.0 + 1e-4);
+  world.setCommand(std::nan(""), 1.0);  // a NaN command is a stop, not a NaN pose
+  for (int i = 0; i < 100; ++i) world.step();
+  CHECK(std::isfinite(world.robot().pose.position.x()));
+  CHECK_THAT(world.robot().linear_velocity, WithinAbs(0.0, 1e-4));
+}
+
+TEST_CASE("the five LISN tasks load", "[sim][tasks]") {
+  for (const char* name : kLisnTasks) {
+    INFO(name);
+    const Task t = findTask(name);
+    CHECK(t.name == name);
+    CHECK(t.scenarios.size() >= 3);
+    CHECK(t.repeats >= 5);
+    CHECK(t.repeats <= 9);
+    CHECK_FALSE(t.instruction.empty());
+    for (const Scenario& s : t.scenarios) CHECK(s.pedestrians.size() >= 2);  // pedestrian avoidance in every scenario
+  }
+  const Task careful = findTask("forklift_careful");
+  int zones = 0;
+  for (const auto& r : careful.scene.regions) zones += r.category == "storage";
+  CHECK(zones == 5);
+  const Task pub = findTask("public_area");
+  CHECK(pub.scenarios.size() == 9);
+  CHECK_THROWS_WITH(findTask("follow_nurse"), Catch::Matchers::Contains("unknown task 'follow_nurse'") &&
+                                                 Catch::Matchers::Contains("follow_doctor"));
+}
+
+TEST_CASE("episodes are deterministic, also on two threads at once", "[sim][determinism]") {
+  const Task task = findTask("public_area");
+  EpisodeConfig cfg;
+  cfg.max_time_s = 20.0;
+  const std::string a = episodeJson(runEpisode(task, 0, 0, 7, nullptr, cfg));
+  const std::string b = episodeJson(runEpisode(task, 0, 0, 7, nullptr, cfg));
+  CHECK(a == b);
+  CHECK(a.size() > 10000);
+  const std::string other_seed = episodeJson(runEpisode(task, 0, 0, 8, nullptr, cfg));
+  CHECK(other_seed != a);  // the seed changes the initial conditions
+
+  const Task warehouse = findTask("forklift_hurry");
+  const std::string w_serial = episodeJson(runEpisode(warehouse, 1, 2, 7, nullptr, cfg));
+  std::string t1, t2;
+  std::thread th1([&] { t1 = episodeJson(runEpisode(task, 0, 0, 7, nullptr, cfg)); });
+  std::thread th2([&] { t2 = episodeJson(runEpisode(warehouse, 1, 2, 7, nullptr, cfg)); });
+  th1.join();
+  th2.join();
+  CHECK(t1 == a);
+  CHECK(t2 == w_serial);
+}
+
+TEST_CASE("repeats randomise the initial conditions within the task's bounds", "[sim]") {
+  const Task task = findTask("reception_desk");
+  const Scenario& s = task.scenarios[0];
+  const auto a = randomizeInitialConditions(task, s, episodeSeed(task, 0, 0, 0), 0.267);
+  const auto b = randomizeInitialConditions(task, s, episodeSeed(task, 0, 1, 0), 0.267);
+  CHECK((a.robot_start.position - b.robot_start.position).norm() > 1e-6);
+  for (const auto* ic : {&a, &b}) {
+    CHECK((ic->robot_start.position - s.robot_start.position).norm() <= task.randomization.start_xy_m + 1e-12);
+    CHECK(std::abs(lisn::wrapAngle(ic->robot_start.yaw - s.robot_start.yaw)) <= task.randomization.start_yaw_rad + 1e-12);
+    for (std::size_t i = 0; i < s.pedestrians.size(); ++i) {
+      CHECK((ic->pedestrians[i].start - s.pedestrians[i].start).norm() <= task.randomization.pedestrian_start_offset_m + 1e-12);
+      CHECK(std::abs(ic->pedestrians[i].speed / s.pedestrians[i].speed - 1.0) <= task.randomization.pedestrian_speed_frac + 1e-12);
+    }
+  }
+}
+
+TEST_CASE("a modulation applies at request time + latency, and changes the motion", "[sim]") {
+  const Task task = findTask("reception_desk");
+  lisn::Modulation slow;
+  slow.params = {{"max_lin_vel", 0.3}, {"no_such_param", 1.0}};
+  lisn::FixedModulator modulator(slow);
+  EpisodeConfig cfg;
+  cfg.max_time_s = 15.0;
+  cfg.latency.seconds = 2.0;
+  const EpisodeResult r = runEpisode(task, 0, 0, 0, &modulator, cfg);
+  REQUIRE(r.modulations.size() == 2);  // requests at t = 0 (the fixed one) and t = 10 (empty)
+  CHECK(r.modulations[0].requested_at_s == 0.0);
+  CHECK_THAT(r.modulations[0].applied_at_s, WithinAbs(2.0, 1e-9));  // at the control tick at 2.0 s
+  CHECK(r.modulations[0].summary == "max_lin_vel=0.3");
+  REQUIRE(r.modulations[0].notes.size() == 1);
+  CHECK_THAT(r.modulations[0].notes[0], Catch::Matchers::Contains("unknown controller parameter 'no_such_param'"));
+  // Before 2 s the robot may reach its 2 m/s; from 3 s on (deceleration done) it keeps ≤ 0.3.
+  double before = 0.0, after = 0.0;
+  for (std::size_t i = 0; i < r.record.t.size(); ++i) {
+    if (r.record.t[i] < 2.0) before = std::max(before, r.record.linear_velocity[i]);
+    if (r.record.t[i] >= 3.0) after = std::max(after, r.record.linear_velocity[i]);
+  }
+  CHECK(before > 0.8);
+  CHECK(after <= 0.3 + 1e-3);
+}
+
+TEST_CASE("every task's scenarios run to an end with the plain SFM fast loop", "[sim][tasks]") {
+  for (const char* name : kLisnTasks) {
+    const Task task = findTask(name);
+    for (std::size_t s = 0; s < task.scenarios.size(); s += 2) {  // first and third (and so on)
+      INFO(name << " scenario " << s + 1);
+      const EpisodeResult r = runEpisode(task, s, 0, 0, nullptr);
+      CHECK((r.end_reason == "goal_reached" || r.end_reason == "timeout" || r.end_reason == "collisions"));
+      CHECK(r.record.t.size() >= 2);
+      CHECK(r.sim_time_s <= task.success.timeout_s + 1e-9);
+      CHECK(std::isfinite(r.metrics.path_smoothness));
+      CHECK(r.metrics.path_length_m > 0.5);  // it moved
+    }
+  }
+}
