@@ -18,6 +18,8 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(box2d 2.4 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)  # Debian's libstb: stb_image_write, stb_truetype
 
 # Warning flags for LISN's own compiled code only (never exported to consumers).
 add_library(lisn_warnings INTERFACE)
@@ -48,10 +50,11 @@ target_link_libraries(lisn_modulation INTERFACE lisn_core)
 
 # lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. Box2D and
 # nlohmann-json stay private: no public header includes them.
-add_library(lisn_sim STATIC src/sim/world.cpp src/sim/task_loader.cpp src/sim/episode.cpp)
+add_library(lisn_sim STATIC src/sim/world.cpp src/sim/task_loader.cpp src/sim/episode.cpp src/sim/image.cpp
+            src/sim/camera.cpp)
 add_library(lisn::sim ALIAS lisn_sim)
 set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(lisn_sim PUBLIC lisn_modulation PRIVATE box2d::box2d nlohmann_json::nlohmann_json
+target_link_libraries(lisn_sim PUBLIC lisn_modulation PRIVATE box2d::box2d nlohmann_json::nlohmann_json PkgConfig::STB
                       $<BUILD_INTERFACE:lisn_warnings>)
 target_compile_definitions(lisn_sim PRIVATE
   LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks"

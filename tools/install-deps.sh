@@ -11,6 +11,8 @@ packages=(
   nlohmann-json3-dev   # nlohmann-json 3.11: tasks, results, modulation
   catch2               # Catch2 2.13: tests
   libcpp-httplib-dev   # cpp-httplib 0.11.4: the VLM client and the fake server in tests
+  libstb-dev           # stb_image_write (PNG, JPEG) and stb_truetype (text) for the renderer
+  fonts-dejavu-core    # DejaVu Sans: the font of wall signs and labels
 )
 
 missing=()

@@ -4,6 +4,8 @@
 // except the optional fields docs/tasks.md lists with their defaults.
 #include "lisn/sim/task_loader.hpp"
 
+#include "lisn/sim/image.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -240,7 +242,7 @@ bool convex(const std::vector<Vec2>& poly) {
 
 Scene parseScene(const Json& root, const std::string& file) {
   const Node n{root, "", file};
-  n.object({"name", "bounds", "walls"}, {"description", "objects", "dynamic_objects", "regions", "pedestrian_sets"});
+  n.object({"name", "bounds", "walls"}, {"description", "objects", "dynamic_objects", "regions", "signs", "style", "pedestrian_sets"});
   Scene s;
   s.file = file;
   s.name = n.at("name").string();
@@ -252,6 +254,15 @@ Scene parseScene(const Json& root, const std::string& file) {
     b.problem("bounds.max must exceed bounds.min in x and y");
   if ((s.bounds_max - s.bounds_min).maxCoeff() > 500.0) b.problem("bounds larger than 500 m are not supported");
 
+  auto color = [](const Node& c) {
+    const std::string text = c.string();
+    try {
+      parseColor(text);
+    } catch (const std::invalid_argument&) {
+      c.fail("a colour \"#rrggbb\"");
+    }
+    return text;
+  };
   const Node walls = n.at("walls");
   walls.array(1);
   for (std::size_t i = 0; i < walls.j.size(); ++i) {
@@ -284,7 +295,7 @@ Scene parseScene(const Json& root, const std::string& file) {
       obj.type = o.at("type").string();
       obj.polygon = o.at("polygon").polygon();
       if (o.has("height_m")) obj.height_m = o.at("height_m").number(0.0, 20.0, "m");
-      if (o.has("color")) obj.color = o.at("color").string();
+      if (o.has("color")) obj.color = color(o.at("color"));
       s.objects.push_back(std::move(obj));
     }
   }
@@ -310,7 +321,7 @@ Scene parseScene(const Json& root, const std::string& file) {
       }
       if (o.has("mode")) d.mode = readMode(o.at("mode"));
       if (o.has("height_m")) d.height_m = o.at("height_m").number(0.0, 20.0, "m");
-      if (o.has("color")) d.color = o.at("color").string();
+      if (o.has("color")) d.color = color(o.at("color"));
       s.dynamic_objects.push_back(std::move(d));
     }
   }
@@ -338,6 +349,45 @@ Scene parseScene(const Json& root, const std::string& file) {
         reg.polygon = r.at("polygon").polygon();
       }
       s.regions.push_back(std::move(reg));
+    }
+  }
+  if (n.has("signs")) {
+    const Node signs = n.at("signs");
+    signs.array();
+    for (std::size_t i = 0; i < signs.j.size(); ++i) {
+      const Node g = signs.at(i);
+      g.object({"text", "from", "to"}, {"bottom_m", "top_m", "color", "text_color"});
+      Sign sign;
+      sign.text = g.at("text").string();
+      sign.from = g.at("from").vec2();
+      sign.to = g.at("to").vec2();
+      if ((sign.to - sign.from).norm() < 0.1) g.problem("a sign must be at least 0.1 m wide");
+      if (g.has("bottom_m")) sign.bottom_m = g.at("bottom_m").number(0.0, 10.0, "m");
+      if (g.has("top_m")) sign.top_m = g.at("top_m").number(0.0, 10.0, "m");
+      if (!(sign.top_m > sign.bottom_m)) g.problem("a sign's top_m must exceed its bottom_m");
+      if (g.has("color")) sign.color = color(g.at("color"));
+      if (g.has("text_color")) sign.text_color = color(g.at("text_color"));
+      s.signs.push_back(std::move(sign));
+    }
+  }
+  if (n.has("style")) {
+    const Node st = n.at("style");
+    st.object({}, {"wall_color", "wall_height_m", "floor_color", "category_colors", "marked_categories", "marking_color",
+                   "ceiling_color"});
+    if (st.has("wall_color")) s.style.wall_color = color(st.at("wall_color"));
+    if (st.has("wall_height_m")) s.style.wall_height_m = st.at("wall_height_m").number(0.5, 20.0, "m");
+    if (st.has("floor_color")) s.style.floor_color = color(st.at("floor_color"));
+    if (st.has("marking_color")) s.style.marking_color = color(st.at("marking_color"));
+    if (st.has("ceiling_color")) s.style.ceiling_color = color(st.at("ceiling_color"));
+    if (st.has("category_colors")) {
+      const Node cc = st.at("category_colors");
+      if (!cc.j.is_object()) cc.fail("an object of category colours");
+      for (auto it = cc.j.begin(); it != cc.j.end(); ++it) s.style.category_colors[it.key()] = color(cc.at(it.key()));
+    }
+    if (st.has("marked_categories")) {
+      const Node mc = st.at("marked_categories");
+      mc.array();
+      for (std::size_t i = 0; i < mc.j.size(); ++i) s.style.marked_categories.push_back(mc.at(i).string());
     }
   }
   if (n.has("pedestrian_sets")) {

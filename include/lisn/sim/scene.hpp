@@ -74,6 +74,29 @@ struct Wall {
   double thickness = 0.15;
 };
 
+/// A sign on a wall ("RECEPTION"): a panel from `from` to `to` (just in front of the wall
+/// face it hangs on), between bottom_m and top_m above the floor.
+struct Sign {
+  std::string text;
+  Vec2 from = Vec2::Zero();
+  Vec2 to = Vec2::Zero();
+  double bottom_m = 1.5;
+  double top_m = 2.0;
+  std::string color = "#1f4e79";
+  std::string text_color = "#ffffff";
+};
+
+/// How the renderer paints the scene.
+struct SceneStyle {
+  std::string wall_color = "#e4dfd3";
+  double wall_height_m = 2.5;
+  std::string floor_color = "#c9c3b5";
+  std::map<std::string, std::string> category_colors;  ///< floor colour by region category
+  std::vector<std::string> marked_categories;          ///< regions outlined and hatched on the floor
+  std::string marking_color = "#f2c500";               ///< yellow lines
+  std::string ceiling_color = "#f4f4f0";
+};
+
 struct Scene {
   std::string name;
   std::filesystem::path file;
@@ -83,6 +106,8 @@ struct Scene {
   std::vector<SceneObject> objects;
   std::vector<DynamicObjectSpec> dynamic_objects;
   std::vector<NamedRegion> regions;
+  std::vector<Sign> signs;
+  SceneStyle style{};
   std::map<std::string, std::vector<PedestrianSpec>> pedestrian_sets;  ///< by set name (sorted)
 };
 

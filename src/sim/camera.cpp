@@ -1,0 +1,445 @@
+// SPDX-License-Identifier: Apache-2.0
+// The renderer: a column ray caster for vertical surfaces (walls, object sides, signs), floor
+// casting into a pre-rasterised floor map (region colours, yellow markings), and depth-tested
+// billboards for people. Every pixel keeps the nearest thing drawn into it (a z-buffer), so
+// the drawing order never decides the result; ties keep the first, in a fixed order.
+#include "lisn/sim/camera.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <map>
+
+namespace lisn::sim {
+namespace {
+
+constexpr double kFloorCell = 0.05;  // floor raster resolution, m
+constexpr double kMarkingHalfWidth = 0.06;  // yellow line half width, m
+const Rgb kSkinTones[3] = {{224, 172, 105}, {198, 134, 66}, {141, 85, 36}};
+
+struct Surface {
+  Vec2 a, b;
+  double z0 = 0.0, z1 = 2.5;
+  Rgb color;
+  std::int32_t instance = instance::kWall;
+  int sign = -1;  // index into the sign textures, or −1
+};
+
+struct SignTexture {
+  Rgb background, text;
+  std::vector<std::uint8_t> coverage;  // the text, rasterised
+  int tw = 0, th = 0;
+  double aspect = 1.0;  // panel width / height
+};
+
+// Ray (origin o, unit direction d) against segment a–b: distance t ≥ 0 and parameter s ∈ [0, 1].
+bool raySegment(const Vec2& o, const Vec2& d, const Vec2& a, const Vec2& b, double& t, double& s) {
+  const Vec2 e = b - a;
+  const double denom = d.x() * e.y() - d.y() * e.x();
+  if (std::abs(denom) < 1e-12) return false;
+  const Vec2 w = a - o;
+  t = (w.x() * e.y() - w.y() * e.x()) / denom;
+  s = (w.x() * d.y() - w.y() * d.x()) / denom;
+  return t > 1e-6 && s >= 0.0 && s <= 1.0;
+}
+
+std::uint64_t nameHash(std::string_view s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+
+// Colours named in a pedestrian's appearance text, in order of appearance.
+std::vector<Rgb> appearanceColors(const std::string& text) {
+  static const std::vector<std::pair<std::string, Rgb>> kNames{
+      {"red", {200, 40, 40}},     {"yellow", {235, 200, 40}}, {"green", {50, 140, 70}},   {"purple", {120, 60, 150}},
+      {"orange", {240, 130, 30}}, {"grey", {128, 128, 128}},  {"gray", {128, 128, 128}},  {"blue", {50, 90, 180}},
+      {"beige", {215, 195, 160}}, {"black", {30, 30, 30}},    {"white", {240, 240, 240}}, {"brown", {120, 80, 45}},
+      {"pink", {230, 140, 170}},  {"jeans", {60, 80, 130}},   {"dark", {45, 45, 55}}};
+  std::string lower;
+  for (char c : text) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::vector<std::pair<std::size_t, Rgb>> found;
+  for (const auto& [name, rgb] : kNames)
+    for (std::size_t pos = lower.find(name); pos != std::string::npos; pos = lower.find(name, pos + 1)) found.emplace_back(pos, rgb);
+  std::sort(found.begin(), found.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<Rgb> out;
+  for (const auto& f : found) out.push_back(f.second);
+  return out;
+}
+
+// How a person looks: parts of a billboard figure, by role.
+struct Look {
+  Rgb legs, torso, skin;
+  double torso_z0 = 0.85;  // a coat or gown starts lower
+  std::optional<Rgb> accent;  // a shirt stripe (doctor), a vest (worker)
+  std::optional<Rgb> hat;     // hard hat
+  bool cart = false;          // cleaner's cart
+};
+
+Look lookFor(const PedestrianSpec& p) {
+  Look k;
+  k.skin = kSkinTones[nameHash(p.name) % 3];
+  const auto named = appearanceColors(p.appearance);
+  if (p.type == "doctor") {
+    k.legs = {40, 55, 100};
+    k.torso = {246, 246, 246};
+    k.torso_z0 = 0.55;
+    k.accent = Rgb{60, 110, 180};
+  } else if (p.type == "nurse") {
+    k.legs = k.torso = {74, 144, 217};
+  } else if (p.type == "patient") {
+    k.legs = k.skin;
+    k.torso = {205, 225, 240};
+    k.torso_z0 = 0.45;
+  } else if (p.type == "cleaner") {
+    k.legs = k.torso = {46, 139, 87};
+    k.cart = true;
+  } else if (p.type == "worker") {
+    k.legs = {70, 70, 75};
+    k.torso = {255, 140, 0};
+    k.hat = Rgb{255, 215, 0};
+  } else {  // visitor, receptionist: everyday clothes from the appearance, else from the name
+    static const Rgb kTops[6] = {{180, 50, 50}, {60, 120, 60}, {200, 170, 60}, {110, 70, 150}, {60, 90, 170}, {150, 110, 80}};
+    k.torso = named.size() >= 1 ? named[0] : kTops[nameHash(p.name) % 6];
+    k.legs = named.size() >= 2 ? named[1] : Rgb{55, 60, 80};
+  }
+  return k;
+}
+
+}  // namespace
+
+struct Renderer::Impl {
+  const Scene& scene;
+  Rgb wall, ceiling, haze{210, 210, 215};
+  std::vector<Surface> surfaces;     // static: walls, object sides, signs
+  std::vector<SignTexture> signs;
+  // Floor raster.
+  int fw = 0, fh = 0;
+  std::vector<Rgb> floor_rgb;
+  std::vector<std::int16_t> floor_region;
+
+  explicit Impl(const Scene& s) : scene(s) {
+    wall = parseColor(s.style.wall_color);
+    ceiling = parseColor(s.style.ceiling_color);
+    for (const Wall& w : s.walls) surfaces.push_back({w.a, w.b, 0.0, s.style.wall_height_m, wall, instance::kWall, -1});
+    for (std::size_t i = 0; i < s.objects.size(); ++i) {
+      const SceneObject& o = s.objects[i];
+      const Rgb c = parseColor(o.color);
+      for (std::size_t k = 0; k < o.polygon.size(); ++k)
+        surfaces.push_back({o.polygon[k], o.polygon[(k + 1) % o.polygon.size()], 0.0, o.height_m, c,
+                            instance::kObjectBase + static_cast<std::int32_t>(i), -1});
+    }
+    const Font& font = Font::standard();
+    for (std::size_t i = 0; i < s.signs.size(); ++i) {
+      const Sign& g = s.signs[i];
+      SignTexture t;
+      t.background = parseColor(g.color);
+      t.text = parseColor(g.text_color);
+      t.coverage = font.rasterize(g.text, 64.0, t.tw, t.th);
+      t.aspect = (g.to - g.from).norm() / (g.top_m - g.bottom_m);
+      signs.push_back(std::move(t));
+      surfaces.push_back({g.from, g.to, g.bottom_m, g.top_m, t.background, instance::kSignBase + static_cast<std::int32_t>(i),
+                          static_cast<int>(i)});
+    }
+    rasteriseFloor();
+  }
+
+  void rasteriseFloor() {
+    const Vec2 size = scene.bounds_max - scene.bounds_min;
+    fw = static_cast<int>(std::ceil(size.x() / kFloorCell));
+    fh = static_cast<int>(std::ceil(size.y() / kFloorCell));
+    floor_rgb.assign(static_cast<std::size_t>(fw) * static_cast<std::size_t>(fh), parseColor(scene.style.floor_color));
+    floor_region.assign(floor_rgb.size(), -1);
+    std::vector<double> areas;
+    for (const NamedRegion& r : scene.regions) areas.push_back(std::abs(signedArea(r.polygon)));
+    const Rgb base = parseColor(scene.style.floor_color);
+    const Rgb marking = parseColor(scene.style.marking_color);
+    std::vector<bool> marked(scene.regions.size(), false);
+    std::vector<Rgb> region_color(scene.regions.size(), base);
+    for (std::size_t i = 0; i < scene.regions.size(); ++i) {
+      const auto& cat = scene.regions[i].category;
+      marked[i] = std::find(scene.style.marked_categories.begin(), scene.style.marked_categories.end(), cat) !=
+                  scene.style.marked_categories.end();
+      if (auto it = scene.style.category_colors.find(cat); it != scene.style.category_colors.end()) region_color[i] = parseColor(it->second);
+    }
+    for (int y = 0; y < fh; ++y)
+      for (int x = 0; x < fw; ++x) {
+        const Vec2 p = scene.bounds_min + Vec2((x + 0.5) * kFloorCell, (y + 0.5) * kFloorCell);
+        int best = -1;  // the smallest region holding p: the most specific
+        for (std::size_t i = 0; i < scene.regions.size(); ++i)
+          if (containsPoint(scene.regions[i].polygon, p) && (best < 0 || areas[i] < areas[static_cast<std::size_t>(best)]))
+            best = static_cast<int>(i);
+        Rgb c = best >= 0 ? region_color[static_cast<std::size_t>(best)] : base;
+        // A faint 1 m tile grid gives the floor perspective.
+        const double gx = std::abs(std::remainder(p.x(), 1.0)), gy = std::abs(std::remainder(p.y(), 1.0));
+        if (gx < 0.02 || gy < 0.02) c = shade(c, 0.92);
+        for (std::size_t i = 0; i < scene.regions.size(); ++i) {
+          if (!marked[i]) continue;
+          const auto& poly = scene.regions[i].polygon;
+          double edge = 1e9;
+          for (std::size_t k = 0; k < poly.size(); ++k) {
+            const Vec2 a = poly[k], b = poly[(k + 1) % poly.size()], ab = b - a;
+            const double t = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+            edge = std::min(edge, (a + t * ab - p).norm());
+          }
+          if (edge <= kMarkingHalfWidth) c = marking;
+          else if (containsPoint(poly, p) && std::abs(std::remainder(p.x() + p.y(), 0.6)) < 0.04) c = mix(c, marking, 0.85);
+        }
+        const std::size_t idx = static_cast<std::size_t>(y) * static_cast<std::size_t>(fw) + static_cast<std::size_t>(x);
+        floor_rgb[idx] = c;
+        floor_region[idx] = static_cast<std::int16_t>(best);
+      }
+  }
+
+  Rgb floorAt(const Vec2& p, int* region) const {
+    const int x = static_cast<int>(std::floor((p.x() - scene.bounds_min.x()) / kFloorCell));
+    const int y = static_cast<int>(std::floor((p.y() - scene.bounds_min.y()) / kFloorCell));
+    if (x < 0 || y < 0 || x >= fw || y >= fh) {
+      if (region) *region = -1;
+      return parseColor(scene.style.floor_color);
+    }
+    const std::size_t idx = static_cast<std::size_t>(y) * static_cast<std::size_t>(fw) + static_cast<std::size_t>(x);
+    if (region) *region = floor_region[idx];
+    return floor_rgb[idx];
+  }
+
+  Rgb fog(Rgb c, double d) const { return mix(c, haze, std::min(0.45, d / 45.0)); }
+
+  Rgb signColor(const Surface& s, double u_along, double t_down) const {
+    const SignTexture& tex = signs[static_cast<std::size_t>(s.sign)];
+    const double ph = 64.0 / 0.7, pw = ph * tex.aspect;  // the panel in text pixels
+    const double k = std::min(1.0, 0.9 * pw / tex.tw);
+    const double px = u_along * pw, py = t_down * ph;
+    const double tx = (px - (pw - k * tex.tw) / 2) / k, ty = (py - (ph - k * tex.th) / 2) / k;
+    if (tx < 0 || ty < 0 || tx >= tex.tw || ty >= tex.th) return tex.background;
+    const std::uint8_t a = tex.coverage[static_cast<std::size_t>(ty) * static_cast<std::size_t>(tex.tw) + static_cast<std::size_t>(tx)];
+    return mix(tex.background, tex.text, a / 255.0);
+  }
+};
+
+Renderer::Renderer(const Scene& scene) : impl_(std::make_unique<Impl>(scene)) {}
+Renderer::~Renderer() = default;
+
+Rgb Renderer::floorColor(const Vec2& p, int* region) const { return impl_->floorAt(p, region); }
+
+std::optional<Vec2> CameraFrame::project(const Vec2& world, double z, double* depth_out) const {
+  const Vec2 rel = pose.toLocal(world);
+  if (rel.x() < 0.05) return std::nullopt;
+  const double f = focal();
+  if (depth_out) *depth_out = rel.x();
+  return Vec2(0.5 * spec.width - f * rel.y() / rel.x(), horizonRow() - f * (z - spec.height_m) / rel.x());
+}
+
+Vec2 CameraFrame::pixelToWorld(double u, double forward_depth) const {
+  const double lateral = forward_depth * (0.5 * spec.width - u) / focal();
+  return pose.toWorld(Vec2(forward_depth, lateral));
+}
+
+void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out) const {
+  const Impl& im = *impl_;
+  out.spec = spec;
+  out.time_s = world.time();
+  out.pose = world.robot().pose;
+  const int W = spec.width, H = spec.height;
+  if (out.image.width != W || out.image.height != H) out.image = Image(W, H);
+  const std::size_t n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  out.depth.assign(n, std::numeric_limits<float>::infinity());
+  out.instance.assign(n, instance::kNone);
+  const double f = out.focal(), cx = 0.5 * W, horizon = out.horizonRow(), cam_h = spec.height_m;
+  const Vec2 pos = out.pose.position, fwd = out.pose.heading(), left = leftNormal(fwd);
+
+  auto write = [&](int u, int v, double d, Rgb c, std::int32_t id) {
+    if (u < 0 || v < 0 || u >= W || v >= H) return;
+    const std::size_t i = out.index(u, v);
+    if (!(d < out.depth[i])) return;
+    out.depth[i] = static_cast<float>(d);
+    out.instance[i] = id;
+    out.image.set(u, v, c);
+  };
+
+  // Ceiling, then floor casting below the horizon.
+  for (int v = 0; v < H; ++v) {
+    const double below = v + 0.5 - horizon;
+    const double d = below > 0 ? f * cam_h / below : std::numeric_limits<double>::infinity();
+    for (int u = 0; u < W; ++u) {
+      if (!(d < spec.max_depth_m)) {
+        out.image.set(u, v, im.ceiling);
+        continue;
+      }
+      const Vec2 p = pos + d * fwd + (d * (cx - (u + 0.5)) / f) * left;
+      int region = -1;
+      const Rgb c = im.fog(im.floorAt(p, &region), d);
+      write(u, v, d, c, region >= 0 ? instance::kRegionBase + region : instance::kFloor);
+    }
+  }
+
+  // Vertical surfaces, column by column: static ones, then the dynamic objects' sides.
+  std::vector<Surface> dynamic;
+  for (const DynamicObjectState& o : world.dynamicObjects()) {
+    const Rgb c = parseColor(o.spec->color);
+    for (std::size_t k = 0; k < o.spec->footprint.size(); ++k)
+      dynamic.push_back({o.pose.toWorld(o.spec->footprint[k]), o.pose.toWorld(o.spec->footprint[(k + 1) % o.spec->footprint.size()]),
+                         0.0, o.spec->height_m, c, o.id, -1});
+  }
+  for (int u = 0; u < W; ++u) {
+    const double off = std::atan2(cx - (u + 0.5), f);
+    const Vec2 dir = rotate(fwd, off);
+    const double cos_off = std::cos(off);
+    auto column = [&](const Surface& s) {
+      double t, along;
+      if (!raySegment(pos, dir, s.a, s.b, t, along)) return;
+      const double d = t * cos_off;
+      if (d > spec.max_depth_m) return;
+      const int v0 = std::max(0, static_cast<int>(std::ceil(horizon - f * (s.z1 - cam_h) / d - 0.5)));
+      const int v1 = std::min(H - 1, static_cast<int>(std::floor(horizon - f * (s.z0 - cam_h) / d - 0.5)));
+      const Vec2 e = (s.b - s.a).normalized();
+      const double incidence = std::abs(dir.x() * e.y() - dir.y() * e.x());  // |cos| to the normal
+      const Rgb lit = im.fog(shade(s.color, 0.72 + 0.28 * incidence), d);
+      for (int v = v0; v <= v1; ++v) {
+        Rgb c = lit;
+        if (s.sign >= 0) {
+          const double z = cam_h - (v + 0.5 - horizon) * d / f;
+          c = im.fog(im.signColor(s, along, (s.z1 - z) / (s.z1 - s.z0)), d);
+        }
+        write(u, v, d - (s.sign >= 0 ? 0.02 : 0.0), c, s.instance);
+      }
+    };
+    for (const Surface& s : im.surfaces) column(s);
+    for (const Surface& s : dynamic) column(s);
+  }
+
+  // People: upright billboards facing the camera, depth-tested per pixel.
+  for (const PedestrianState& p : world.pedestrians()) {
+    const Vec2 rel = out.pose.toLocal(p.position);
+    const double d = rel.x();
+    if (d < 0.2 || d > spec.max_depth_m) continue;
+    const Look look = lookFor(*p.spec);
+    auto part = [&](double lateral0, double lateral1, double z0, double z1, Rgb c, double depth) {
+      const double ua = cx - f * (rel.y() + lateral1) / d, ub = cx - f * (rel.y() + lateral0) / d;
+      const int u0 = static_cast<int>(std::ceil(ua - 0.5)), u1 = static_cast<int>(std::floor(ub - 0.5));
+      const int v0 = static_cast<int>(std::ceil(horizon - f * (z1 - cam_h) / d - 0.5));
+      const int v1 = static_cast<int>(std::floor(horizon - f * (z0 - cam_h) / d - 0.5));
+      const Rgb lit = im.fog(c, d);
+      for (int v = std::max(0, v0); v <= std::min(H - 1, v1); ++v)
+        for (int u = std::max(0, u0); u <= std::min(W - 1, u1); ++u) write(u, v, depth, lit, p.id);
+    };
+    part(-0.17, -0.03, 0.0, 0.9, look.legs, d);
+    part(0.03, 0.17, 0.0, 0.9, look.legs, d);
+    part(-0.25, 0.25, look.torso_z0, 1.45, look.torso, d - 0.01);
+    if (look.accent) part(-0.05, 0.05, 1.15, 1.45, *look.accent, d - 0.02);
+    part(-0.3, -0.25, 0.95, 1.42, look.torso, d - 0.01);  // arms
+    part(0.25, 0.3, 0.95, 1.42, look.torso, d - 0.01);
+    part(-0.06, 0.06, 1.42, 1.5, look.skin, d - 0.01);   // neck
+    // Head: a disc of radius 0.11 m at 1.6 m.
+    const double hu = cx - f * rel.y() / d, hv = horizon - f * (1.6 - cam_h) / d, hr = f * 0.11 / d;
+    for (int v = std::max(0, static_cast<int>(hv - hr)); v <= std::min(H - 1, static_cast<int>(hv + hr)); ++v)
+      for (int u = std::max(0, static_cast<int>(hu - hr)); u <= std::min(W - 1, static_cast<int>(hu + hr)); ++u)
+        if ((u + 0.5 - hu) * (u + 0.5 - hu) + (v + 0.5 - hv) * (v + 0.5 - hv) <= hr * hr) write(u, v, d - 0.02, im.fog(look.skin, d), p.id);
+    if (look.hat) part(-0.13, 0.13, 1.66, 1.76, *look.hat, d - 0.03);
+    if (look.cart) {
+      part(0.35, 0.8, 0.0, 0.95, Rgb{127, 140, 141}, d - 0.05);
+      part(0.4, 0.75, 0.8, 0.95, Rgb{240, 200, 40}, d - 0.06);  // the bucket
+    }
+  }
+}
+
+Image drawCandidateMarkers(const CameraFrame& frame, std::span<const CandidateMarker> markers) {
+  Image img = frame.image;
+  const Font& font = Font::standard();
+  const double base_u = 0.5 * frame.spec.width, base_v = frame.spec.height - 1.0;
+  for (const CandidateMarker& m : markers) {
+    const Vec2 target = frame.pose.toWorld(m.range_m * unitFromAngle(m.bearing_rad));
+    const auto px = frame.project(target, 0.0);
+    if (!px || !img.contains(static_cast<int>(px->x()), static_cast<int>(px->y()))) continue;
+    drawLine(img, base_u, base_v, px->x(), px->y(), 3.0, Rgb{220, 30, 30});
+  }
+  for (const CandidateMarker& m : markers) {
+    const Vec2 target = frame.pose.toWorld(m.range_m * unitFromAngle(m.bearing_rad));
+    const auto px = frame.project(target, 0.0);
+    if (!px || !img.contains(static_cast<int>(px->x()), static_cast<int>(px->y()))) continue;
+    fillCircle(img, px->x(), px->y(), 12.0, Rgb{255, 255, 255});
+    strokeCircle(img, px->x(), px->y(), 12.0, 1.5, Rgb{0, 0, 0});
+    const std::string label = std::to_string(m.number);
+    const double w = font.textWidth(label, 16.0);
+    font.draw(img, px->x() - w / 2, px->y() - 9.0, label, 16.0, Rgb{0, 0, 0});
+  }
+  return img;
+}
+
+Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const {
+  const Impl& im = *impl_;
+  const Scene& s = im.scene;
+  const double ppm = o.pixels_per_m;
+  const int W = static_cast<int>(std::ceil((s.bounds_max.x() - s.bounds_min.x()) * ppm));
+  const int H = static_cast<int>(std::ceil((s.bounds_max.y() - s.bounds_min.y()) * ppm));
+  Image img(W, H);
+  auto toPx = [&](const Vec2& p) { return Vec2((p.x() - s.bounds_min.x()) * ppm, (s.bounds_max.y() - p.y()) * ppm); };
+  auto toWorld = [&](double x, double y) { return Vec2(s.bounds_min.x() + x / ppm, s.bounds_max.y() - y / ppm); };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const Vec2 p = toWorld(x + 0.5, y + 0.5);
+      Rgb c = im.floorAt(p, nullptr);
+      if (o.costmap) {
+        const std::uint8_t cost = o.costmap->costAt(p);
+        if (cost > 0 && cost <= cost::kLethal) c = mix(c, Rgb{220, 40, 40}, 0.65 * cost / 254.0);
+      }
+      img.set(x, y, c);
+    }
+  auto polyPx = [&](std::span<const Vec2> poly) {
+    std::vector<Vec2> px;
+    for (const Vec2& v : poly) px.push_back(toPx(v));
+    return px;
+  };
+  for (const SceneObject& obj : s.objects) fillPolygon(img, polyPx(obj.polygon), parseColor(obj.color));
+  for (const DynamicObjectState& d : world.dynamicObjects()) {
+    std::vector<Vec2> poly;
+    for (const Vec2& v : d.spec->footprint) poly.push_back(d.pose.toWorld(v));
+    fillPolygon(img, polyPx(poly), parseColor(d.spec->color));
+  }
+  for (const Wall& w : s.walls) {
+    const Vec2 a = toPx(w.a), b = toPx(w.b);
+    drawLine(img, a.x(), a.y(), b.x(), b.y(), std::max(2.0, w.thickness * ppm), Rgb{60, 60, 66});
+  }
+  const Font& font = Font::standard();
+  if (o.labels)
+    for (const NamedRegion& r : s.regions) {
+      Vec2 c = Vec2::Zero();
+      for (const Vec2& v : r.polygon) c += v;
+      c /= static_cast<double>(r.polygon.size());
+      const Vec2 px = toPx(c);
+      const double w = font.textWidth(r.label, 12.0);
+      font.draw(img, px.x() - w / 2, px.y() - 7, r.label, 12.0, Rgb{70, 70, 80});
+    }
+  for (std::size_t i = 1; i < o.path.size(); ++i) {
+    const Vec2 a = toPx(o.path[i - 1]), b = toPx(o.path[i]);
+    drawLine(img, a.x(), a.y(), b.x(), b.y(), 2.0, Rgb{30, 90, 220});
+  }
+  for (const PedestrianState& p : world.pedestrians()) {
+    const Look look = lookFor(*p.spec);
+    const Vec2 px = toPx(p.position);
+    const double r = p.spec->radius * ppm;
+    fillCircle(img, px.x(), px.y(), r, look.torso);
+    strokeCircle(img, px.x(), px.y(), r, 1.5, Rgb{30, 30, 30});
+    const Vec2 head = toPx(p.position + p.spec->radius * unitFromAngle(p.yaw));
+    drawLine(img, px.x(), px.y(), head.x(), head.y(), 1.5, Rgb{30, 30, 30});
+    if (o.highlight_id && *o.highlight_id == p.id) strokeCircle(img, px.x(), px.y(), r + 5, 2.0, Rgb{220, 30, 160});
+    if (o.labels) font.draw(img, px.x() + r + 2, px.y() - r - 12, p.spec->name, 12.0, Rgb{20, 20, 20});
+  }
+  const RobotState robot = world.robot();
+  const Vec2 rp = toPx(robot.pose.position);
+  const double rr = world.config().robot.radius * ppm;
+  if (o.camera_fov_rad) {
+    for (double side : {-0.5, 0.5}) {
+      const Vec2 e = toPx(robot.pose.position + 3.0 * unitFromAngle(robot.pose.yaw + side * *o.camera_fov_rad));
+      drawLine(img, rp.x(), rp.y(), e.x(), e.y(), 1.5, Rgb{230, 126, 34}, 0.8);
+    }
+  }
+  fillCircle(img, rp.x(), rp.y(), rr, Rgb{230, 126, 34});
+  strokeCircle(img, rp.x(), rp.y(), rr, 1.5, Rgb{40, 20, 0});
+  const Vec2 nose = toPx(robot.pose.position + 1.5 * world.config().robot.radius * robot.pose.heading());
+  drawLine(img, rp.x(), rp.y(), nose.x(), nose.y(), 2.5, Rgb{40, 20, 0});
+  return img;
+}
+
+}  // namespace lisn::sim

@@ -1,0 +1,81 @@
+// SPDX-License-Identifier: Apache-2.0
+// lisn_render: the first camera frame and the top-down view of a task's scenario, as PNG.
+//
+//   lisn_render [--task NAME|FILE] [--scenario K] [--out DIR] [--time S]
+//   lisn_render --all --out docs/images      (scenario 1 of each of the five tasks)
+#include <lisn/sim/camera.hpp>
+#include <lisn/sim/episode.hpp>
+#include <lisn/sim/task_loader.hpp>
+
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace {
+
+void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, const std::filesystem::path& out) {
+  using namespace lisn::sim;
+  const Scenario& sc = task.scenarios.at(scenario);
+  const std::uint64_t seed = episodeSeed(task, scenario, 0, 0);
+  const InitialConditions ic = randomizeInitialConditions(task, sc, seed, RobotSpec{}.radius);
+  World world(task.scene, ic.robot_start, ic.pedestrians, WorldConfig{}, seed);
+  for (int i = 0; i < static_cast<int>(time_s / world.config().physics_dt_s); ++i) world.step();
+  const Renderer renderer(task.scene);
+  CameraFrame frame;
+  renderer.renderCamera(world, CameraSpec{}, frame);
+  TopDownOptions opts;
+  opts.camera_fov_rad = CameraSpec{}.fov_rad;
+  const Image top = renderer.renderTopDown(world, opts);
+  std::filesystem::create_directories(out);
+  const std::string base = (out / (task.name + "_s" + std::to_string(scenario + 1))).string();
+  writeFile(base + "_camera.png", encodePng(frame.image));
+  writeFile(base + "_topdown.png", encodePng(top));
+  std::printf("%s_camera.png, %s_topdown.png\n", base.c_str(), base.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string task_name = "follow_doctor", out = ".";
+  int scenario = 1;
+  double time_s = 0.0;
+  bool all = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "lisn_render: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--task") task_name = value();
+    else if (a == "--scenario") scenario = std::stoi(value());
+    else if (a == "--out") out = value();
+    else if (a == "--time") time_s = std::stod(value());
+    else if (a == "--all") all = true;
+    else {
+      std::fprintf(stderr, "usage: lisn_render [--task NAME|FILE] [--scenario K] [--time S] [--out DIR] | --all --out DIR\n");
+      return 2;
+    }
+  }
+  try {
+    if (all) {
+      for (const char* name : lisn::sim::kLisnTasks) render(lisn::sim::findTask(name), 0, time_s, out);
+    } else {
+      const auto task = lisn::sim::findTask(task_name);
+      if (scenario < 1 || scenario > static_cast<int>(task.scenarios.size())) {
+        std::fprintf(stderr, "lisn_render: task '%s' has scenarios 1..%zu\n", task.name.c_str(), task.scenarios.size());
+        return 2;
+      }
+      render(task, static_cast<std::size_t>(scenario - 1), time_s, out);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lisn_render: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}
