@@ -51,7 +51,7 @@ target_link_libraries(lisn_modulation INTERFACE lisn_core)
 # lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. Box2D and
 # nlohmann-json stay private: no public header includes them.
 add_library(lisn_sim STATIC src/sim/world.cpp src/sim/task_loader.cpp src/sim/episode.cpp src/sim/image.cpp
-            src/sim/camera.cpp)
+            src/sim/camera.cpp src/sim/perception.cpp)
 add_library(lisn::sim ALIAS lisn_sim)
 set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_sim PUBLIC lisn_modulation PRIVATE box2d::box2d nlohmann_json::nlohmann_json PkgConfig::STB

@@ -14,7 +14,8 @@ add_executable(lisn_tests
   test_planner.cpp
   test_metrics.cpp
   test_sim.cpp
-  test_tasks.cpp)
+  test_tasks.cpp
+  test_camera.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::sim nlohmann_json::nlohmann_json lisn_warnings)
 catch_discover_tests(lisn_tests)
 

@@ -1,0 +1,281 @@
+// SPDX-License-Identifier: Apache-2.0
+// Perception stand-ins from the renderer's buffers. A name is resolved to a class, the class
+// to the instances of the scene and world that belong to it, and an instance counts as seen
+// when enough of its pixels are in the frame's instance buffer (so occlusion is exact).
+#include "lisn/sim/perception.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <map>
+
+#include "lisn/core/random.hpp"
+
+namespace lisn::sim {
+namespace {
+
+std::string normalise(std::string_view in) {
+  std::string s;
+  for (char c : in) s += c == '_' || c == '-' ? ' ' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  auto trim = [](std::string& x) {
+    while (!x.empty() && (std::isspace(static_cast<unsigned char>(x.back())) || x.back() == '.' || x.back() == ',')) x.pop_back();
+    std::size_t i = 0;
+    while (i < x.size() && std::isspace(static_cast<unsigned char>(x[i]))) ++i;
+    x.erase(0, i);
+  };
+  trim(s);
+  for (const char* article : {"the ", "a ", "an "})
+    if (s.rfind(article, 0) == 0) s.erase(0, std::string(article).size());
+  trim(s);
+  return s;
+}
+
+// Synonyms → canonical class. Plural forms are listed where the singular is not a suffix rule.
+const std::map<std::string, std::string>& synonyms() {
+  static const std::map<std::string, std::string> k{
+      {"doctor", "doctor"}, {"doctors", "doctor"}, {"physician", "doctor"}, {"medic", "doctor"},
+      {"nurse", "nurse"}, {"nurses", "nurse"},
+      {"visitor", "visitor"}, {"visitors", "visitor"}, {"guest", "visitor"},
+      {"patient", "patient"}, {"patients", "patient"},
+      {"cleaner", "cleaner"}, {"janitor", "cleaner"},
+      {"worker", "worker"}, {"workers", "worker"},
+      {"person", "person"}, {"people", "person"}, {"pedestrian", "person"}, {"pedestrians", "person"},
+      {"human", "person"}, {"humans", "person"}, {"persons", "person"},
+      {"forklift", "forklift"}, {"fork lift", "forklift"}, {"pallet jack", "forklift"}, {"pallet truck", "forklift"},
+      {"reception desk", "reception desk"}, {"front desk", "reception desk"}, {"reception counter", "reception desk"},
+      {"counter", "reception desk"}, {"desk", "reception desk"},
+      {"reception", "reception"},
+      {"patient room", "patient room"}, {"patient rooms", "patient room"}, {"ward", "patient room"}, {"wards", "patient room"},
+      {"yellow line", "forbidden zone"}, {"yellow lines", "forbidden zone"}, {"yellow line marking", "forbidden zone"},
+      {"yellow line markings", "forbidden zone"}, {"marking", "forbidden zone"}, {"markings", "forbidden zone"},
+      {"yellow marking", "forbidden zone"}, {"yellow markings", "forbidden zone"}, {"yellow zone", "forbidden zone"},
+      {"yellow zones", "forbidden zone"}, {"forbidden zone", "forbidden zone"}, {"forbidden zones", "forbidden zone"},
+      {"restricted area", "forbidden zone"}, {"yellow area", "forbidden zone"},
+      {"shelf", "shelf"}, {"shelves", "shelf"}, {"rack", "shelf"}, {"bed", "bed"}, {"beds", "bed"},
+      {"cone", "cone"}, {"cones", "cone"}, {"traffic cone", "cone"}, {"bench", "bench"}, {"benches", "bench"},
+      {"seats", "bench"}, {"chairs", "bench"}, {"trash can", "trash can"}, {"bin", "trash can"}};
+  return k;
+}
+
+const char* kPersonClasses[] = {"doctor", "nurse", "visitor", "patient", "cleaner", "worker", "receptionist"};
+
+bool isPersonClass(const std::string& c) {
+  return c == "person" || std::find(std::begin(kPersonClasses), std::end(kPersonClasses), c) != std::end(kPersonClasses);
+}
+
+std::vector<Vec2> disc(const Vec2& c, double r) {
+  std::vector<Vec2> out;
+  for (int k = 0; k < 12; ++k) out.push_back(c + r * unitFromAngle(k * kTwoPi / 12));
+  return out;
+}
+
+}  // namespace
+
+Perception::Perception(const Scene& scene, PerceptionNoise noise, std::uint64_t seed) : scene_(scene), noise_(noise), seed_(seed) {}
+
+std::string Perception::canonicalClass(std::string_view raw, const Scene& scene) {
+  const std::string n = normalise(raw);
+  if (n.empty()) return {};
+  if (auto it = synonyms().find(n); it != synonyms().end()) return it->second;
+  for (const NamedRegion& r : scene.regions)
+    if (normalise(r.label) == n) return n;
+  for (const SceneObject& o : scene.objects)
+    if (normalise(o.name) == n || normalise(o.type) == n) return n;
+  for (const DynamicObjectSpec& o : scene.dynamic_objects)
+    if (normalise(o.name) == n || normalise(o.type) == n) return n;
+  for (const auto& [set, peds] : scene.pedestrian_sets)
+    for (const PedestrianSpec& p : peds)
+      if (normalise(p.name) == n) return n;
+  return {};
+}
+
+std::string Perception::findClassInText(std::string_view text, const Scene& scene) {
+  std::string t = " " + normalise(text) + " ";
+  for (char& c : t)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = ' ';  // punctuation separates words
+  std::string best_key, best;
+  auto consider = [&](const std::string& key, const std::string& cls) {
+    if (key.size() > best_key.size() && t.find(" " + key + " ") != std::string::npos) best_key = key, best = cls;
+  };
+  for (const auto& [key, cls] : synonyms()) consider(key, cls);
+  for (const NamedRegion& r : scene.regions) consider(normalise(r.label), normalise(r.label));
+  for (const SceneObject& o : scene.objects) consider(normalise(o.type), normalise(o.type));
+  return best;
+}
+
+std::vector<Detection> Perception::segment(const CameraFrame& frame, const World& world, std::span<const std::string> names) {
+  Rng rng(deriveSeed({seed_, ++calls_, static_cast<std::uint64_t>(std::llround(frame.time_s * 1000.0))}));
+  // Pixel statistics of every instance in view, in one pass.
+  struct Stats {
+    std::size_t pixels = 0;
+    int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
+    Vec2 world_sum = Vec2::Zero();
+  };
+  std::map<std::int32_t, Stats> seen;
+  const int W = frame.spec.width, H = frame.spec.height;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      const std::size_t i = frame.index(u, v);
+      const std::int32_t id = frame.instance[i];
+      if (id == instance::kNone || id == instance::kWall || id == instance::kFloor) continue;
+      Stats& s = seen[id];
+      ++s.pixels;
+      s.x0 = std::min(s.x0, u), s.y0 = std::min(s.y0, v), s.x1 = std::max(s.x1, u), s.y1 = std::max(s.y1, v);
+      s.world_sum += frame.pixelToWorld(u + 0.5, frame.depth[i]);
+    }
+
+  std::vector<Detection> out;
+  std::vector<std::int32_t> reported;
+  for (const std::string& query : names) {
+    const std::string cls = canonicalClass(query, scene_);
+    if (cls.empty()) continue;
+    std::vector<Detection> found;
+    auto consider = [&](std::int32_t id, const std::string& name, bool person, bool region, std::vector<Vec2> footprint,
+                        const std::optional<Vec2>& centre) {
+      const auto it = seen.find(id);
+      if (it == seen.end() || it->second.pixels < static_cast<std::size_t>(noise_.min_pixels)) return;
+      if (std::find(reported.begin(), reported.end(), id) != reported.end()) return;
+      if (noise_.miss_rate > 0.0 && rng.bernoulli(noise_.miss_rate)) return;
+      const Stats& s = it->second;
+      Detection d;
+      d.instance_id = id;
+      d.query = query;
+      d.cls = cls;
+      d.name = name;
+      d.is_person = person;
+      d.is_region = region;
+      d.confidence = std::clamp(0.9 + (noise_.confidence_sd > 0 ? rng.normal(0.0, noise_.confidence_sd) : 0.0), 0.0, 1.0);
+      auto jitter = [&](int v, int hi) {
+        const double j = noise_.box_jitter_px > 0 ? rng.normal(0.0, noise_.box_jitter_px) : 0.0;
+        return std::clamp(static_cast<int>(std::lround(v + j)), 0, hi);
+      };
+      d.box_x0 = jitter(s.x0, W - 1), d.box_y0 = jitter(s.y0, H - 1), d.box_x1 = jitter(s.x1, W - 1), d.box_y1 = jitter(s.y1, H - 1);
+      d.pixels = s.pixels;
+      for (int v = s.y0; v <= s.y1; ++v)
+        for (int u = s.x0; u <= s.x1;) {
+          if (frame.instance[frame.index(u, v)] != id) {
+            ++u;
+            continue;
+          }
+          const int start = u;
+          while (u <= s.x1 && frame.instance[frame.index(u, v)] == id) ++u;
+          d.mask.push_back({v, start, u - 1});
+        }
+      d.footprint = std::move(footprint);
+      d.world_position = centre ? *centre : Vec2(s.world_sum / static_cast<double>(s.pixels));
+      found.push_back(std::move(d));
+    };
+    for (const PedestrianState& p : world.pedestrians()) {
+      const bool match = cls == "person" ? true : (isPersonClass(cls) ? p.spec->type == cls : normalise(p.spec->name) == cls);
+      if (match) consider(p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position);
+    }
+    for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
+      const SceneObject& o = scene_.objects[i];
+      if (normalise(o.type) == cls || normalise(o.name) == cls) {
+        Vec2 c = Vec2::Zero();
+        for (const Vec2& v : o.polygon) c += v;
+        consider(instance::kObjectBase + static_cast<std::int32_t>(i), o.name, false, false, o.polygon,
+                 Vec2(c / static_cast<double>(o.polygon.size())));
+      }
+    }
+    for (const DynamicObjectState& o : world.dynamicObjects()) {
+      if (normalise(o.spec->type) == cls || normalise(o.spec->name) == cls) {
+        std::vector<Vec2> fp;
+        for (const Vec2& v : o.spec->footprint) fp.push_back(o.pose.toWorld(v));
+        consider(o.id, o.spec->name, false, false, fp, o.pose.position);
+      }
+    }
+    for (std::size_t i = 0; i < scene_.regions.size(); ++i) {
+      const NamedRegion& r = scene_.regions[i];
+      const bool marked = std::find(scene_.style.marked_categories.begin(), scene_.style.marked_categories.end(), r.category) !=
+                          scene_.style.marked_categories.end();
+      const bool match = normalise(r.label) == cls || (cls == "patient room" && r.category == "patient") ||
+                         (cls == "forbidden zone" && marked) || (cls == "reception" && normalise(r.label) == "reception");
+      if (match) consider(instance::kRegionBase + static_cast<std::int32_t>(i), r.label, false, true, r.polygon, std::nullopt);
+    }
+    std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.instance_id < b.instance_id; });
+    for (Detection& d : found) {
+      reported.push_back(d.instance_id);
+      out.push_back(std::move(d));
+    }
+  }
+  return out;
+}
+
+PointAnswer Perception::point(const CameraFrame& frame, const World& world, std::string_view text) {
+  PointAnswer a;
+  a.target = findClassInText(text, scene_);
+  if (a.target.empty()) {
+    a.reason = "no known target in '" + std::string(text) + "'";
+    return a;
+  }
+  const std::vector<std::string> names{a.target};
+  const auto detections = segment(frame, world, names);
+  if (detections.empty()) {
+    a.reason = "'" + a.target + "' is not in view";
+    return a;
+  }
+  // The largest visible instance.
+  const Detection* best = &detections.front();
+  for (const Detection& d : detections)
+    if (d.pixels > best->pixels) best = &d;
+  a.instance_id = best->instance_id;
+  a.name = best->name;
+  // Candidate pixels: a region's own floor; for people and objects, the floor just below
+  // them (where a robot can stand: RoboPoint's "free space in front of"), else their pixels.
+  const int W = frame.spec.width, H = frame.spec.height;
+  std::vector<std::pair<int, int>> candidates;
+  if (best->is_region) {
+    for (const MaskRun& run : best->mask)
+      for (int u = run.x0; u <= run.x1; ++u) candidates.emplace_back(u, run.y);
+  } else {
+    for (int u = best->box_x0; u <= best->box_x1; ++u) {
+      int lowest = -1;
+      for (int v = best->box_y1; v >= best->box_y0; --v)
+        if (frame.instance[frame.index(u, v)] == best->instance_id) {
+          lowest = v;
+          break;
+        }
+      if (lowest < 0) continue;
+      for (int v = lowest + 1; v < std::min(H, lowest + 12); ++v) {
+        const std::int32_t id = frame.instance[frame.index(u, v)];
+        if (id == instance::kFloor || id >= instance::kRegionBase) {
+          candidates.emplace_back(u, std::min(H - 1, v + 3));
+          break;
+        }
+        if (id != best->instance_id) break;
+      }
+    }
+    if (candidates.empty())
+      for (const MaskRun& run : best->mask)
+        for (int u = run.x0; u <= run.x1; ++u) candidates.emplace_back(u, run.y);
+  }
+  if (candidates.empty()) {
+    a.reason = "'" + a.target + "' is not in view";
+    return a;
+  }
+  Vec2 c = Vec2::Zero();
+  for (const auto& [u, v] : candidates) c += Vec2(u, v);
+  c /= static_cast<double>(candidates.size());
+  std::stable_sort(candidates.begin(), candidates.end(), [&](const auto& p, const auto& q) {
+    return (Vec2(p.first, p.second) - c).squaredNorm() < (Vec2(q.first, q.second) - c).squaredNorm();
+  });
+  Rng rng(deriveSeed({seed_, ++calls_, 0x9017}));
+  const std::size_t n = candidates.size();
+  for (std::size_t k : {std::size_t{0}, n / 8, n / 4, 3 * n / 8, n / 2}) {
+    if (k >= n) continue;
+    double u = candidates[k].first + 0.5, v = candidates[k].second + 0.5;
+    if (noise_.point_jitter_px > 0) {
+      u = std::clamp(u + rng.normal(0.0, noise_.point_jitter_px), 0.0, W - 1e-6);
+      v = std::clamp(v + rng.normal(0.0, noise_.point_jitter_px), 0.0, H - 1e-6);
+    }
+    const std::size_t i = frame.index(static_cast<int>(u), static_cast<int>(v));
+    if (!std::isfinite(frame.depth[i])) continue;
+    a.image_points.emplace_back(u / W, v / H);
+    a.world_points.push_back(frame.pixelToWorld(u, frame.depth[i]));
+  }
+  if (a.image_points.empty()) a.reason = "'" + a.target + "' has no depth where it is seen";
+  return a;
+}
+
+}  // namespace lisn::sim

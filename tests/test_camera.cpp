@@ -1,0 +1,246 @@
+// SPDX-License-Identifier: Apache-2.0
+// The renderer and the perception stand-ins: geometry of the projection checked by hand,
+// occlusion, signs, markings, segment and point, annotation, encoding.
+#include "lisn/sim/camera.hpp"
+#include "lisn/sim/episode.hpp"
+#include "lisn/sim/perception.hpp"
+#include "lisn/sim/task_loader.hpp"
+
+#include <catch2/catch.hpp>
+
+using Catch::Matchers::WithinAbs;
+using lisn::Vec2;
+using namespace lisn::sim;
+
+namespace {
+
+// A 20 m box with a wall across x = 5 (y ∈ [−5, 5]) and a sign on its near face.
+Scene signScene() {
+  Scene s;
+  s.name = "box";
+  s.bounds_min = Vec2(-10.5, -10.5);
+  s.bounds_max = Vec2(10.5, 10.5);
+  const Vec2 c[4] = {Vec2(-10, -10), Vec2(10, -10), Vec2(10, 10), Vec2(-10, 10)};
+  for (int i = 0; i < 4; ++i) s.walls.push_back({c[i], c[(i + 1) % 4]});
+  s.walls.push_back({Vec2(5, -5), Vec2(5, 5)});
+  s.signs.push_back({"EXIT", Vec2(4.97, 1.0), Vec2(4.97, -1.0), 1.0, 1.6, "#1f4e79", "#ffffff"});
+  return s;
+}
+
+PedestrianSpec person(std::string name, std::string type, Vec2 at) {
+  PedestrianSpec p;
+  p.name = std::move(name);
+  p.type = std::move(type);
+  p.start = at;
+  return p;
+}
+
+int countId(const CameraFrame& f, std::int32_t id) {
+  return static_cast<int>(std::count(f.instance.begin(), f.instance.end(), id));
+}
+
+}  // namespace
+
+TEST_CASE("a person at a known bearing lands in the expected columns", "[sim][camera]") {
+  const Scene scene = signScene();
+  const std::vector<PedestrianSpec> peds{person("Doctor_1", "doctor", Vec2(4, 0.8))};
+  World world(scene, {Vec2(0, 0), 0.0}, peds, WorldConfig{}, 1);
+  Renderer renderer(scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);  // 90°, 640 × 480, camera 0.6 m high
+  // f = 320 px. Centre column: u = 320 − 320·0.8/4 = 256. Torso (z = 1.2 m) row:
+  // v = 240 − 320·(1.2 − 0.6)/4 = 192. Half width 0.25 m → 20 px; arms to 0.3 m → 24 px.
+  CHECK_THAT(f.focal(), WithinAbs(320.0, 1e-9));
+  CHECK(f.instance[f.index(256, 192)] == 1);
+  CHECK(f.instance[f.index(256 - 18, 192)] == 1);
+  CHECK(f.instance[f.index(256 + 18, 192)] == 1);
+  CHECK(f.instance[f.index(256 + 40, 192)] != 1);
+  CHECK(f.instance[f.index(256 - 40, 192)] != 1);
+  CHECK_THAT(f.depth[f.index(256, 192)], WithinAbs(4.0, 0.03));
+  // The white coat: the torso pixel is near-white (fogged slightly with distance).
+  const Rgb coat = f.image.at(256 - 12, 192);
+  CHECK(coat.r > 220);
+  CHECK(coat.g > 220);
+  // The feet stand on the floor: rows down to v = 240 + 320·0.6/4 = 288.
+  CHECK(f.instance[f.index(256 - 8, 286)] == 1);
+  CHECK(f.instance[f.index(256 - 8, 292)] != 1);
+  // project() agrees with the hand computation.
+  const auto px = f.project(Vec2(4, 0.8), 1.2);
+  REQUIRE(px);
+  CHECK_THAT(px->x(), WithinAbs(256.0, 1e-9));
+  CHECK_THAT(px->y(), WithinAbs(192.0, 1e-9));
+}
+
+TEST_CASE("a person behind a wall is hidden; walls and signs where expected", "[sim][camera]") {
+  const Scene scene = signScene();
+  const std::vector<PedestrianSpec> peds{person("Nurse_1", "nurse", Vec2(7, 0))};
+  World world(scene, {Vec2(0, 0), 0.0}, peds, WorldConfig{}, 1);
+  Renderer renderer(scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);
+  CHECK(countId(f, 1) == 0);
+  // The wall at x = 5 fills the middle column from v = 240 − 320·1.9/5 = 118.4 (top, 2.5 m)
+  // down to v = 240 + 320·0.6/5 = 278.4 (floor).
+  CHECK(f.instance[f.index(320, 125)] == instance::kWall);
+  CHECK(f.instance[f.index(320, 112)] == instance::kNone);
+  CHECK(f.instance[f.index(320, 290)] == instance::kFloor);
+  CHECK_THAT(f.depth[f.index(320, 270)], WithinAbs(5.0, 1e-3));
+  // The sign from y = 1 to −1, z 1.0–1.6 m at 4.97 m: columns 320 ∓ 320/4.97 = 255.6 … 384.4,
+  // rows 240 − 320·1.0/4.97 = 175.6 … 240 − 320·0.4/4.97 = 214.2.
+  const std::int32_t sign = instance::kSignBase;
+  CHECK(f.instance[f.index(260, 180)] == sign);
+  CHECK(f.instance[f.index(380, 210)] == sign);
+  CHECK(f.instance[f.index(250, 195)] == instance::kWall);
+  CHECK(f.instance[f.index(320, 170)] == instance::kWall);
+  CHECK(f.instance[f.index(320, 220)] == instance::kWall);
+  int white = 0, blue = 0;
+  for (int v = 178; v <= 212; ++v)
+    for (int u = 258; u <= 382; ++u) {
+      const Rgb c = f.image.at(u, v);
+      white += c.r > 200 && c.g > 200 && c.b > 200;
+      blue += c.b > c.r + 40;
+    }
+  CHECK(white > 150);  // the letters of "EXIT"
+  CHECK(blue > 1000);  // the panel
+}
+
+TEST_CASE("rendering is deterministic and ids are stable", "[sim][camera][determinism]") {
+  const Task task = findTask("follow_doctor");
+  const auto ic = randomizeInitialConditions(task, task.scenarios[0], 1, 0.267);
+  World a(task.scene, ic.robot_start, ic.pedestrians, WorldConfig{}, 1), b(task.scene, ic.robot_start, ic.pedestrians, WorldConfig{}, 1);
+  Renderer renderer(task.scene);
+  CameraFrame fa, fb;
+  renderer.renderCamera(a, CameraSpec{}, fa);
+  renderer.renderCamera(b, CameraSpec{}, fb);
+  CHECK(fa.image.rgb == fb.image.rgb);
+  CHECK(fa.instance == fb.instance);
+  CHECK(encodePng(fa.image) == encodePng(fb.image));
+}
+
+TEST_CASE("the yellow-line zones are visible from the start of Forklift Carefully", "[sim][camera]") {
+  const Task task = findTask("forklift_careful");
+  const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
+  World world(task.scene, task.scenarios[0].robot_start, ic.pedestrians, WorldConfig{}, 1);
+  Renderer renderer(task.scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);
+  int yellow = 0;
+  for (std::size_t i = 0; i < f.instance.size(); ++i) {
+    const Rgb c = f.image.at(static_cast<int>(i % 640), static_cast<int>(i / 640));
+    yellow += c.r > 180 && c.g > 150 && c.b < 90 && f.instance[i] >= instance::kRegionBase;
+  }
+  CHECK(yellow > 300);
+  Perception perception(task.scene);
+  const std::vector<std::string> names{"yellow line markings"};
+  const auto zones = perception.segment(f, world, names);
+  REQUIRE_FALSE(zones.empty());
+  for (const auto& z : zones) {
+    CHECK(z.cls == "forbidden zone");
+    CHECK(z.is_region);
+    CHECK(z.name.rfind("Forbidden Zone", 0) == 0);
+    CHECK(z.footprint.size() == 4);
+  }
+}
+
+TEST_CASE("segment: the doctor when visible, not when occluded; synonyms", "[sim][camera]") {
+  const Scene scene = signScene();
+  const std::vector<PedestrianSpec> peds{person("Doctor_1", "doctor", Vec2(3, -1)), person("Doctor_2", "doctor", Vec2(7, 0)),
+                                         person("Visitor_1", "visitor", Vec2(3, 1.5))};
+  World world(scene, {Vec2(0, 0), 0.0}, peds, WorldConfig{}, 1);
+  Renderer renderer(scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);
+  Perception perception(scene);
+  const std::vector<std::string> names{"physician"};
+  const auto docs = perception.segment(f, world, names);
+  REQUIRE(docs.size() == 1);  // Doctor_2 stands behind the wall
+  CHECK(docs[0].name == "Doctor_1");
+  CHECK(docs[0].instance_id == 1);
+  CHECK(docs[0].cls == "doctor");
+  CHECK(docs[0].is_person);
+  // Its box holds the projected centre column 320 + 320·1/3 = 426.7.
+  CHECK(docs[0].box_x0 < 427);
+  CHECK(docs[0].box_x1 > 427);
+  CHECK((docs[0].world_position - Vec2(3, -1)).norm() < 1e-9);
+  const std::vector<std::string> everyone{"people"};
+  CHECK(perception.segment(f, world, everyone).size() == 2);
+  const std::vector<std::string> unknown{"unicorn"};
+  CHECK(perception.segment(f, world, unknown).empty());
+
+  CHECK(Perception::canonicalClass("The Physician", scene) == "doctor");
+  CHECK(Perception::canonicalClass("pallet jack", scene) == "forklift");
+  CHECK(Perception::canonicalClass("front desk", scene) == "reception desk");
+  CHECK(Perception::canonicalClass("ward", scene) == "patient room");
+  CHECK(Perception::canonicalClass("yellow line", scene) == "forbidden zone");
+  CHECK(Perception::canonicalClass("Pedestrians", scene) == "person");
+  CHECK(Perception::findClassInText("Head to the front desk, please", scene) == "reception desk");
+
+  SECTION("a miss rate of 1 misses everything; noise is seeded") {
+    Perception blind(scene, PerceptionNoise{.miss_rate = 1.0});
+    CHECK(blind.segment(f, world, names).empty());
+  }
+}
+
+TEST_CASE("point lands in front of the reception desk, inside Reception", "[sim][camera]") {
+  const Task task = findTask("reception_desk");
+  const std::vector<PedestrianSpec> nobody;
+  World world(task.scene, {Vec2(-11, 0.3), lisn::kPi}, nobody, WorldConfig{}, 1);
+  Renderer renderer(task.scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);
+  Perception perception(task.scene);
+  const PointAnswer a = perception.point(f, world, "Navigate to the reception desk.");
+  REQUIRE(a.ok());
+  CHECK(a.target == "reception desk");
+  CHECK(a.name == "reception_desk");
+  const lisn::NamedRegion* reception = nullptr;
+  for (const auto& r : task.scene.regions)
+    if (r.label == "Reception") reception = &r;
+  REQUIRE(reception);
+  for (std::size_t k = 0; k < a.world_points.size(); ++k) {
+    INFO("point " << k << " at " << a.world_points[k].transpose());
+    CHECK(lisn::containsPoint(reception->polygon, a.world_points[k]));
+    CHECK(a.image_points[k].x() >= 0.0);
+    CHECK(a.image_points[k].x() <= 1.0);
+    CHECK(a.image_points[k].y() > 0.5);  // on the floor, below the horizon
+  }
+  const PointAnswer none = perception.point(f, world, "the forklift");
+  CHECK_FALSE(none.ok());
+  CHECK(none.reason == "'forklift' is not in view");
+  CHECK(perception.point(f, world, "somewhere nice").reason == "no known target in 'somewhere nice'");
+}
+
+TEST_CASE("annotation, encoding and base64", "[sim][camera]") {
+  const Scene scene = signScene();
+  World world(scene, {Vec2(0, 0), 0.0}, {}, WorldConfig{}, 1);
+  Renderer renderer(scene);
+  CameraFrame f;
+  renderer.renderCamera(world, CameraSpec{}, f);
+  const std::vector<CandidateMarker> markers{{1, 2.0, 0.0}, {2, 2.0, 0.5}, {3, 2.0, 3.0}};  // the third is behind
+  const Image marked = drawCandidateMarkers(f, markers);
+  // Marker 1: the floor 2 m ahead projects to (320, 240 + 320·0.6/2) = (320, 336): a white disc.
+  const Rgb c = marked.at(326, 336);
+  CHECK(c.r > 240);
+  CHECK(c.g > 240);
+  CHECK(marked.at(320, 420).r > 180);  // the red line from the bottom middle
+  CHECK(marked.at(320, 420).g < 80);
+
+  const auto png = encodePng(f.image);
+  const auto jpg = encodeJpeg(f.image, 80);
+  CHECK(png.size() > 1000);
+  CHECK(jpg[0] == 0xFF);
+  CHECK(jpg[1] == 0xD8);  // the JPEG SOI marker
+  const Image back = decodeImage(png);
+  CHECK(back.width == 640);
+  CHECK(back.height == 480);
+  CHECK(back.rgb == f.image.rgb);  // PNG is lossless
+  CHECK(decodeImage(jpg).width == 640);
+  const std::vector<std::uint8_t> man{'M', 'a', 'n'}, ma{'M', 'a'}, m{'M'};
+  CHECK(base64(man) == "TWFu");
+  CHECK(base64(ma) == "TWE=");
+  CHECK(base64(m) == "TQ==");
+
+  const Image top = renderer.renderTopDown(world);
+  CHECK(top.width == 420);  // 21 m at 20 px/m
+  CHECK(top.height == 420);
+}
