@@ -7,6 +7,8 @@
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <exception>
@@ -25,7 +27,14 @@ void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, co
   for (int i = 0; i < static_cast<int>(time_s / world.config().physics_dt_s); ++i) world.step();
   const Renderer renderer(task.scene);
   CameraFrame frame;
-  renderer.renderCamera(world, CameraSpec{}, frame);
+  // Timed over 20 renders of the same frame (the median is printed: a figure, not a test).
+  std::vector<double> ms;
+  for (int k = 0; k < 20; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    renderer.renderCamera(world, CameraSpec{}, frame);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(ms.begin(), ms.end());
   TopDownOptions opts;
   opts.camera_fov_rad = CameraSpec{}.fov_rad;
   const Image top = renderer.renderTopDown(world, opts);
@@ -33,7 +42,8 @@ void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, co
   const std::string base = (out / (task.name + "_s" + std::to_string(scenario + 1))).string();
   writeFile(base + "_camera.png", encodePng(frame.image));
   writeFile(base + "_topdown.png", encodePng(top));
-  std::printf("%s_camera.png, %s_topdown.png\n", base.c_str(), base.c_str());
+  std::printf("%s_camera.png, %s_topdown.png (camera frame: median %.2f ms over 20 renders)\n", base.c_str(), base.c_str(),
+              ms[ms.size() / 2]);
 }
 
 }  // namespace

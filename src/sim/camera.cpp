@@ -258,19 +258,26 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     out.image.set(u, v, c);
   };
 
-  // Ceiling, then floor casting below the horizon.
+  // Ceiling, then floor casting below the horizon. Along a row the depth is constant and the
+  // floor point moves linearly with the column, so each pixel is one step and one lookup.
   for (int v = 0; v < H; ++v) {
     const double below = v + 0.5 - horizon;
     const double d = below > 0 ? f * cam_h / below : std::numeric_limits<double>::infinity();
+    if (!(d < spec.max_depth_m)) {
+      for (int u = 0; u < W; ++u) out.image.set(u, v, im.ceiling);
+      continue;
+    }
+    const Vec2 row_start = pos + d * fwd + (d * (cx - 0.5) / f) * left;
+    const Vec2 row_step = -(d / f) * left;
+    const double haze = std::min(0.45, d / 45.0);
+    const float depth = static_cast<float>(d);
     for (int u = 0; u < W; ++u) {
-      if (!(d < spec.max_depth_m)) {
-        out.image.set(u, v, im.ceiling);
-        continue;
-      }
-      const Vec2 p = pos + d * fwd + (d * (cx - (u + 0.5)) / f) * left;
       int region = -1;
-      const Rgb c = im.fog(im.floorAt(p, &region), d);
-      write(u, v, d, c, region >= 0 ? instance::kRegionBase + region : instance::kFloor);
+      const Rgb c = mix(im.floorAt(row_start + static_cast<double>(u) * row_step, &region), im.haze, haze);
+      const std::size_t i = out.index(u, v);
+      out.depth[i] = depth;
+      out.instance[i] = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
+      out.image.set(u, v, c);
     }
   }
 

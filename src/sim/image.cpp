@@ -29,15 +29,17 @@ Rgb parseColor(std::string_view hex) {
   return {byte(1), byte(3), byte(5)};
 }
 
+// Fixed-point colour arithmetic (factors quantised to 1/256): exact integers, and cheap
+// enough for per-pixel use (std::lround per channel dominated a frame).
 Rgb shade(Rgb c, double f) {
-  auto s = [f](std::uint8_t v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v * f), 0L, 255L)); };
+  const long k = std::clamp(std::lround(f * 256.0), 0L, 1L << 16);
+  auto s = [k](std::uint8_t v) { return static_cast<std::uint8_t>(std::min(255L, (v * k + 128) >> 8)); };
   return {s(c.r), s(c.g), s(c.b)};
 }
 
 Rgb mix(Rgb a, Rgb b, double t) {
-  auto m = [t](std::uint8_t x, std::uint8_t y) {
-    return static_cast<std::uint8_t>(std::clamp(std::lround(x + (y - x) * t), 0L, 255L));
-  };
+  const int k = static_cast<int>(std::clamp(std::lround(t * 256.0), 0L, 256L));
+  auto m = [k](std::uint8_t x, std::uint8_t y) { return static_cast<std::uint8_t>(x + (((y - x) * k + 128) >> 8)); };
   return {m(a.r, b.r), m(a.g, b.g), m(a.b, b.b)};
 }
 

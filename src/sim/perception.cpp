@@ -90,12 +90,18 @@ std::string Perception::canonicalClass(std::string_view raw, const Scene& scene)
 }
 
 std::string Perception::findClassInText(std::string_view text, const Scene& scene) {
-  std::string t = " " + normalise(text) + " ";
+  // (Built by appending: GCC 12 warns falsely about `" " + std::string` at -O3, bug 105329.)
+  std::string t(1, ' ');
+  t += normalise(text);
+  t += ' ';
   for (char& c : t)
     if (!std::isalnum(static_cast<unsigned char>(c))) c = ' ';  // punctuation separates words
   std::string best_key, best;
   auto consider = [&](const std::string& key, const std::string& cls) {
-    if (key.size() > best_key.size() && t.find(" " + key + " ") != std::string::npos) best_key = key, best = cls;
+    std::string padded(1, ' ');
+    padded += key;
+    padded += ' ';
+    if (key.size() > best_key.size() && t.find(padded) != std::string::npos) best_key = key, best = cls;
   };
   for (const auto& [key, cls] : synonyms()) consider(key, cls);
   for (const NamedRegion& r : scene.regions) consider(normalise(r.label), normalise(r.label));
