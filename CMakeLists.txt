@@ -19,6 +19,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(box2d 2.4 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)  # Debian's libstb: stb_image_write, stb_truetype
 
 # Warning flags for LISN's own compiled code only (never exported to consumers).
@@ -42,11 +43,16 @@ target_compile_features(lisn_core INTERFACE cxx_std_20)
 target_compile_options(lisn_core INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 
-# lisn::modulation — the slow loop's interface and value types (header-only so far).
-add_library(lisn_modulation INTERFACE)
+# lisn::modulation — the slow loop: the Modulator interface, the tools and their dispatcher,
+# the rule-based and VLM modulators, record and replay. httplib and nlohmann-json stay private.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_library(lisn_modulation STATIC src/modulation/vocabulary.cpp src/modulation/tools.cpp src/modulation/rules.cpp)
 add_library(lisn::modulation ALIAS lisn_modulation)
-set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation)
-target_link_libraries(lisn_modulation INTERFACE lisn_core)
+set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(lisn_modulation PUBLIC lisn_core PRIVATE nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+                      $<BUILD_INTERFACE:lisn_warnings>)
+target_include_directories(lisn_modulation PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
 # lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. Box2D and
 # nlohmann-json stay private: no public header includes them.

@@ -10,11 +10,13 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
 #include "lisn/core/random.hpp"
 #include "lisn/core/sfm_controller.hpp"
+#include "lisn/sim/image.hpp"
 
 namespace lisn::sim {
 namespace {
@@ -119,13 +121,22 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
 
   std::optional<Vec2> goal;
   std::optional<double> goal_yaw;
-  if (config.use_scenario_goal && scenario.goal) {
+  if (config.use_scenario_goal.value_or(task.goal_given || modulator == nullptr) && scenario.goal) {
     goal = scenario.goal->position;
     goal_yaw = scenario.goal->yaw;
   }
   std::optional<FollowTarget> follow;
   std::vector<int> entity_targets;  // ids whose social entities track a person or object
-  int next_region_id = 1;
+  std::vector<std::string> region_labels;  // region mark id − 1 → label: a label is marked once
+
+  // What the slow loop sees: built only when there is a slow loop.
+  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Perception> perception;
+  if (modulator) {
+    renderer = std::make_unique<Renderer>(scene);
+    perception = std::make_unique<Perception>(scene, config.perception_noise, deriveSeed({result.episode_seed, 0x9e5c}));
+  }
+  std::unique_ptr<SnapshotPerceptionTools> request_tools;
 
   // Task goal test (for ending the episode when it is reached, as Arena does).
   std::vector<const NamedRegion*> goal_regions;
@@ -148,6 +159,8 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     ev.applied_at_s = now;
     const Modulation& m = reply.modulation;
     ev.notes = m.notes;
+    ev.text = m.text;
+    ev.calls = m.calls;
     std::ostringstream summary;
     for (const auto& [name, value] : m.params) {
       try {
@@ -197,9 +210,14 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       }
     }
     if (m.replace_regions) costmap.regions().clear();
+    if (m.replace_regions) region_labels.clear();
     for (const RegionRequest& r : m.regions) {
+      auto known = std::find(region_labels.begin(), region_labels.end(), r.label);
+      const int id = known != region_labels.end() ? static_cast<int>(known - region_labels.begin()) + 1
+                                                  : static_cast<int>(region_labels.size()) + 1;
       try {
-        costmap.regions().setMark({.id = next_region_id++, .label = r.label, .polygon = r.polygon, .mode = r.mode, .cost = r.cost});
+        costmap.regions().setMark({.id = id, .label = r.label, .polygon = r.polygon, .mode = r.mode, .cost = r.cost});
+        if (known == region_labels.end()) region_labels.push_back(r.label);
         summary << (r.mode == RegionMode::kAvoid ? "avoid:" : "prefer:") << r.label << " ";
       } catch (const std::invalid_argument& err) {
         ev.notes.push_back(err.what());
@@ -247,6 +265,19 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.time_s = t;
       obs.instruction = task.instruction;
       obs.robot = robot;
+      obs.params = &controller.params();
+      CameraFrame frame;
+      renderer->renderCamera(world, config.camera, frame);
+      if (config.encode_view) {
+        auto view = std::make_shared<ViewImage>();
+        view->width = frame.spec.width;
+        view->height = frame.spec.height;
+        view->jpeg = encodeJpeg(frame.image, config.view_jpeg_quality);
+        obs.view = std::move(view);
+      }
+      request_tools = std::make_unique<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(),
+                                                                world.dynamicObjects());
+      obs.perception = request_tools.get();
       modulator->request(obs);
       // Lockstep: the sim waits for the reply, then schedules it at T + latency.
       if (auto reply = modulator->wait()) {
@@ -408,9 +439,13 @@ std::string episodeJson(const EpisodeResult& r) {
                           {"other_id", c.other_id}, {"other", c.other_name}});
   j["collisions"] = collisions;
   Json mods = Json::array();
-  for (const ModulationEvent& m : r.modulations)
+  for (const ModulationEvent& m : r.modulations) {
+    Json calls = Json::array();
+    for (const ToolCallRecord& c : m.calls)
+      calls.push_back({{"name", c.name}, {"arguments", c.arguments}, {"ok", c.ok}, {"result", c.result}});
     mods.push_back({{"requested_at_s", m.requested_at_s}, {"applied_at_s", m.applied_at_s}, {"summary", m.summary},
-                    {"notes", m.notes}});
+                    {"text", m.text}, {"notes", m.notes}, {"calls", calls}});
+  }
   j["modulations"] = mods;
   Json paths = Json::array();
   for (const PathSnapshot& p : r.paths) {

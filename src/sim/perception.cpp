@@ -10,58 +10,12 @@
 #include <map>
 
 #include "lisn/core/random.hpp"
+#include "lisn/modulation/vocabulary.hpp"
 
 namespace lisn::sim {
 namespace {
 
-std::string normalise(std::string_view in) {
-  std::string s;
-  for (char c : in) s += c == '_' || c == '-' ? ' ' : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  auto trim = [](std::string& x) {
-    while (!x.empty() && (std::isspace(static_cast<unsigned char>(x.back())) || x.back() == '.' || x.back() == ',')) x.pop_back();
-    std::size_t i = 0;
-    while (i < x.size() && std::isspace(static_cast<unsigned char>(x[i]))) ++i;
-    x.erase(0, i);
-  };
-  trim(s);
-  for (const char* article : {"the ", "a ", "an "})
-    if (s.rfind(article, 0) == 0) s.erase(0, std::string(article).size());
-  trim(s);
-  return s;
-}
-
-// Synonyms → canonical class. Plural forms are listed where the singular is not a suffix rule.
-const std::map<std::string, std::string>& synonyms() {
-  static const std::map<std::string, std::string> k{
-      {"doctor", "doctor"}, {"doctors", "doctor"}, {"physician", "doctor"}, {"medic", "doctor"},
-      {"nurse", "nurse"}, {"nurses", "nurse"},
-      {"visitor", "visitor"}, {"visitors", "visitor"}, {"guest", "visitor"},
-      {"patient", "patient"}, {"patients", "patient"},
-      {"cleaner", "cleaner"}, {"janitor", "cleaner"},
-      {"worker", "worker"}, {"workers", "worker"},
-      {"person", "person"}, {"people", "person"}, {"pedestrian", "person"}, {"pedestrians", "person"},
-      {"human", "person"}, {"humans", "person"}, {"persons", "person"},
-      {"forklift", "forklift"}, {"fork lift", "forklift"}, {"pallet jack", "forklift"}, {"pallet truck", "forklift"},
-      {"reception desk", "reception desk"}, {"front desk", "reception desk"}, {"reception counter", "reception desk"},
-      {"counter", "reception desk"}, {"desk", "reception desk"},
-      {"reception", "reception"},
-      {"patient room", "patient room"}, {"patient rooms", "patient room"}, {"ward", "patient room"}, {"wards", "patient room"},
-      {"yellow line", "forbidden zone"}, {"yellow lines", "forbidden zone"}, {"yellow line marking", "forbidden zone"},
-      {"yellow line markings", "forbidden zone"}, {"marking", "forbidden zone"}, {"markings", "forbidden zone"},
-      {"yellow marking", "forbidden zone"}, {"yellow markings", "forbidden zone"}, {"yellow zone", "forbidden zone"},
-      {"yellow zones", "forbidden zone"}, {"forbidden zone", "forbidden zone"}, {"forbidden zones", "forbidden zone"},
-      {"restricted area", "forbidden zone"}, {"yellow area", "forbidden zone"},
-      {"shelf", "shelf"}, {"shelves", "shelf"}, {"rack", "shelf"}, {"bed", "bed"}, {"beds", "bed"},
-      {"cone", "cone"}, {"cones", "cone"}, {"traffic cone", "cone"}, {"bench", "bench"}, {"benches", "bench"},
-      {"seats", "bench"}, {"chairs", "bench"}, {"trash can", "trash can"}, {"bin", "trash can"}};
-  return k;
-}
-
-const char* kPersonClasses[] = {"doctor", "nurse", "visitor", "patient", "cleaner", "worker", "receptionist"};
-
-bool isPersonClass(const std::string& c) {
-  return c == "person" || std::find(std::begin(kPersonClasses), std::end(kPersonClasses), c) != std::end(kPersonClasses);
-}
+std::string normalise(std::string_view in) { return normaliseName(in); }
 
 std::vector<Vec2> disc(const Vec2& c, double r) {
   std::vector<Vec2> out;
@@ -76,7 +30,7 @@ Perception::Perception(const Scene& scene, PerceptionNoise noise, std::uint64_t 
 std::string Perception::canonicalClass(std::string_view raw, const Scene& scene) {
   const std::string n = normalise(raw);
   if (n.empty()) return {};
-  if (auto it = synonyms().find(n); it != synonyms().end()) return it->second;
+  if (std::string c = canonicalName(n); !c.empty()) return c;
   for (const NamedRegion& r : scene.regions)
     if (normalise(r.label) == n) return n;
   for (const SceneObject& o : scene.objects)
@@ -90,26 +44,31 @@ std::string Perception::canonicalClass(std::string_view raw, const Scene& scene)
 }
 
 std::string Perception::findClassInText(std::string_view text, const Scene& scene) {
-  // (Built by appending: GCC 12 warns falsely about `" " + std::string` at -O3, bug 105329.)
+  std::string found;
+  std::string best = findNameInText(text, &found);
+  // The scene's own region labels and object types, when longer than the vocabulary's match.
   std::string t(1, ' ');
   t += normalise(text);
   t += ' ';
   for (char& c : t)
-    if (!std::isalnum(static_cast<unsigned char>(c))) c = ' ';  // punctuation separates words
-  std::string best_key, best;
-  auto consider = [&](const std::string& key, const std::string& cls) {
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = ' ';
+  auto consider = [&](const std::string& key) {
     std::string padded(1, ' ');
     padded += key;
     padded += ' ';
-    if (key.size() > best_key.size() && t.find(padded) != std::string::npos) best_key = key, best = cls;
+    if (key.size() > found.size() && t.find(padded) != std::string::npos) found = key, best = key;
   };
-  for (const auto& [key, cls] : synonyms()) consider(key, cls);
-  for (const NamedRegion& r : scene.regions) consider(normalise(r.label), normalise(r.label));
-  for (const SceneObject& o : scene.objects) consider(normalise(o.type), normalise(o.type));
+  for (const NamedRegion& r : scene.regions) consider(normalise(r.label));
+  for (const SceneObject& o : scene.objects) consider(normalise(o.type));
   return best;
 }
 
 std::vector<Detection> Perception::segment(const CameraFrame& frame, const World& world, std::span<const std::string> names) {
+  return segment(frame, world.pedestrians(), world.dynamicObjects(), names);
+}
+
+std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
+                                           std::span<const DynamicObjectState> objects, std::span<const std::string> names) {
   Rng rng(deriveSeed({seed_, ++calls_, static_cast<std::uint64_t>(std::llround(frame.time_s * 1000.0))}));
   // Pixel statistics of every instance in view, in one pass.
   struct Stats {
@@ -171,7 +130,7 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, const World
       d.world_position = centre ? *centre : Vec2(s.world_sum / static_cast<double>(s.pixels));
       found.push_back(std::move(d));
     };
-    for (const PedestrianState& p : world.pedestrians()) {
+    for (const PedestrianState& p : pedestrians) {
       const bool match = cls == "person" ? true : (isPersonClass(cls) ? p.spec->type == cls : normalise(p.spec->name) == cls);
       if (match) consider(p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position);
     }
@@ -184,7 +143,7 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, const World
                  Vec2(c / static_cast<double>(o.polygon.size())));
       }
     }
-    for (const DynamicObjectState& o : world.dynamicObjects()) {
+    for (const DynamicObjectState& o : objects) {
       if (normalise(o.spec->type) == cls || normalise(o.spec->name) == cls) {
         std::vector<Vec2> fp;
         for (const Vec2& v : o.spec->footprint) fp.push_back(o.pose.toWorld(v));
@@ -196,7 +155,8 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, const World
       const bool marked = std::find(scene_.style.marked_categories.begin(), scene_.style.marked_categories.end(), r.category) !=
                           scene_.style.marked_categories.end();
       const bool match = normalise(r.label) == cls || (cls == "patient room" && r.category == "patient") ||
-                         (cls == "forbidden zone" && marked) || (cls == "reception" && normalise(r.label) == "reception");
+                         (cls == "forbidden zone" && marked) || (cls == "public area" && r.category == "public") ||
+                         (cls == "reception" && normalise(r.label) == "reception");
       if (match) consider(instance::kRegionBase + static_cast<std::int32_t>(i), r.label, false, true, r.polygon, std::nullopt);
     }
     std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.instance_id < b.instance_id; });
@@ -209,6 +169,11 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, const World
 }
 
 PointAnswer Perception::point(const CameraFrame& frame, const World& world, std::string_view text) {
+  return point(frame, world.pedestrians(), world.dynamicObjects(), text);
+}
+
+PointAnswer Perception::point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
+                              std::span<const DynamicObjectState> objects, std::string_view text) {
   PointAnswer a;
   a.target = findClassInText(text, scene_);
   if (a.target.empty()) {
@@ -216,7 +181,7 @@ PointAnswer Perception::point(const CameraFrame& frame, const World& world, std:
     return a;
   }
   const std::vector<std::string> names{a.target};
-  const auto detections = segment(frame, world, names);
+  const auto detections = segment(frame, pedestrians, objects, names);
   if (detections.empty()) {
     a.reason = "'" + a.target + "' is not in view";
     return a;
@@ -227,38 +192,22 @@ PointAnswer Perception::point(const CameraFrame& frame, const World& world, std:
     if (d.pixels > best->pixels) best = &d;
   a.instance_id = best->instance_id;
   a.name = best->name;
-  // Candidate pixels: a region's own floor; for people and objects, the floor just below
-  // them (where a robot can stand: RoboPoint's "free space in front of"), else their pixels.
+  // Candidate pixels: a region's own floor; for people and objects, the bottom pixel of each
+  // of their columns — their foot on the floor — whose point is then pulled toward the camera
+  // by kStandOff along the pixel's ray (RoboPoint's "free space in front of" the target).
   const int W = frame.spec.width, H = frame.spec.height;
+  constexpr double kStandOff = 0.7;  // m: the robot's radius and a margin
   std::vector<std::pair<int, int>> candidates;
   if (best->is_region) {
     for (const MaskRun& run : best->mask)
       for (int u = run.x0; u <= run.x1; ++u) candidates.emplace_back(u, run.y);
   } else {
-    for (int u = best->box_x0; u <= best->box_x1; ++u) {
-      int lowest = -1;
+    for (int u = best->box_x0; u <= best->box_x1; ++u)
       for (int v = best->box_y1; v >= best->box_y0; --v)
         if (frame.instance[frame.index(u, v)] == best->instance_id) {
-          lowest = v;
+          candidates.emplace_back(u, v);
           break;
         }
-      if (lowest < 0) continue;
-      for (int v = lowest + 1; v < std::min(H, lowest + 12); ++v) {
-        const std::int32_t id = frame.instance[frame.index(u, v)];
-        if (id == instance::kFloor || id >= instance::kRegionBase) {
-          candidates.emplace_back(u, std::min(H - 1, v + 3));
-          break;
-        }
-        if (id != best->instance_id) break;
-      }
-    }
-    if (candidates.empty())
-      for (const MaskRun& run : best->mask)
-        for (int u = run.x0; u <= run.x1; ++u) candidates.emplace_back(u, run.y);
-  }
-  if (candidates.empty()) {
-    a.reason = "'" + a.target + "' is not in view";
-    return a;
   }
   Vec2 c = Vec2::Zero();
   for (const auto& [u, v] : candidates) c += Vec2(u, v);
@@ -277,11 +226,26 @@ PointAnswer Perception::point(const CameraFrame& frame, const World& world, std:
     }
     const std::size_t i = frame.index(static_cast<int>(u), static_cast<int>(v));
     if (!std::isfinite(frame.depth[i])) continue;
+    double depth = frame.depth[i];
+    if (!best->is_region) depth = std::max(0.3, depth - kStandOff);
     a.image_points.emplace_back(u / W, v / H);
-    a.world_points.push_back(frame.pixelToWorld(u, frame.depth[i]));
+    a.world_points.push_back(frame.pixelToWorld(u, depth));
   }
   if (a.image_points.empty()) a.reason = "'" + a.target + "' has no depth where it is seen";
   return a;
+}
+
+std::vector<PerceivedInstance> SnapshotPerceptionTools::segment(std::span<const std::string> names) {
+  std::vector<PerceivedInstance> out;
+  for (const Detection& d : perception_.segment(frame_, pedestrians_, objects_, names))
+    out.push_back({d.instance_id, d.cls, d.name, d.is_person, d.is_region, d.confidence, d.box_x0, d.box_y0, d.box_x1, d.box_y1,
+                   d.pixels, d.world_position, d.footprint});
+  return out;
+}
+
+PerceivedPoints SnapshotPerceptionTools::point(std::string_view text) {
+  const PointAnswer a = perception_.point(frame_, pedestrians_, objects_, text);
+  return {a.target, a.name, a.instance_id, a.image_points, a.world_points, a.reason};
 }
 
 }  // namespace lisn::sim

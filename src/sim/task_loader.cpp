@@ -422,7 +422,7 @@ bool regionNamed(const Scene& s, const std::string& name) {
 Task parseTask(const Json& root, const std::string& file, const std::filesystem::path& path) {
   const Node n{root, "", file};
   n.object({"title", "instruction", "scene", "scenarios", "repeats", "timeout_s", "success"},
-           {"description", "randomization", "scoring"});
+           {"description", "randomization", "scoring", "goal_given"});
   Task t;
   t.file = path;
   t.name = path.stem().string();
@@ -431,6 +431,7 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
   const std::filesystem::path scene_file = path.parent_path() / n.at("scene").string();
   t.scene = loadScene(scene_file);
   t.repeats = n.at("repeats").integer(1, 1000);
+  if (n.has("goal_given")) t.goal_given = n.at("goal_given").boolean();
   t.success.timeout_s = n.at("timeout_s").number(1.0, 3600.0, "s");
 
   if (n.has("randomization")) {

@@ -138,7 +138,7 @@ class SfmController {
     const double goal_dist = (goal - robot.pose.position).norm();
     if (goal_dist <= p.goal_tolerance) return turnToGoalYaw(cmd, in);
 
-    cmd.local_goal = localGoal(in.path, robot.pose.position);
+    cmd.local_goal = localGoal(in.path, robot.pose.position, in.obstacle_points);
     const SfmAgent self = robotAgent(robot, cmd.local_goal);
     fillPeople(in.people);
     fillNearPoints(robot.pose.position, in.obstacle_points);
@@ -188,13 +188,29 @@ class SfmController {
   }
 
   /// The local goal: walking the path from its end, the first point within local_goal_dist
-  /// of `position` (as the reference), then moved along the next segment to where it leaves
-  /// that circle, so that a sparse path (a few waypoints) still gives a goal local_goal_dist
-  /// ahead; when no point is that close, the closest point.
-  [[nodiscard]] Vec2 localGoal(std::span<const Vec2> path, const Vec2& position) const {
+  /// of `position` (as the reference) that the robot can reach in a straight line — no
+  /// obstacle point within robot_radius of the segment, so the goal never lies round a corner
+  /// the robot would cut — then moved along the next segment to where it leaves that circle
+  /// (if that stays reachable). When no point qualifies, the closest path point.
+  [[nodiscard]] Vec2 localGoal(std::span<const Vec2> path, const Vec2& position,
+                               std::span<const Vec2> obstacles = {}) const {
     const double r = params_.local_goal_dist;
+    auto reachable = [&](const Vec2& target) {
+      const Vec2 seg = target - position;
+      const double len2 = seg.squaredNorm();
+      const double clearance = params_.robot_radius;
+      const double reach = r + clearance;
+      for (const Vec2& o : obstacles) {
+        const Vec2 rel = o - position;
+        if (rel.squaredNorm() > reach * reach) continue;
+        const double t = len2 > 0.0 ? std::clamp(rel.dot(seg) / len2, 0.0, 1.0) : 0.0;
+        if (t <= 0.0) continue;  // behind the start: the robot is already where it is
+        if ((position + t * seg - o).squaredNorm() < clearance * clearance) return false;
+      }
+      return true;
+    };
     for (std::size_t i = path.size(); i-- > 0;) {
-      if ((path[i] - position).norm() > r) continue;
+      if ((path[i] - position).norm() > r || !reachable(path[i])) continue;
       if (i + 1 == path.size()) return path[i];
       // Solve |path[i] + s·seg − position| = r for the largest s in [0, 1].
       const Vec2 seg = path[i + 1] - path[i];
@@ -202,7 +218,8 @@ class SfmController {
       const double qa = seg.squaredNorm(), qb = 2.0 * rel.dot(seg), qc = rel.squaredNorm() - r * r;
       if (qa <= 0.0) return path[i];
       const double s = (-qb + std::sqrt(std::max(0.0, qb * qb - 4.0 * qa * qc))) / (2.0 * qa);
-      return path[i] + std::clamp(s, 0.0, 1.0) * seg;
+      const Vec2 extended = path[i] + std::clamp(s, 0.0, 1.0) * seg;
+      return reachable(extended) ? extended : path[i];
     }
     std::size_t best = 0;
     double best_d = std::numeric_limits<double>::infinity();
@@ -210,7 +227,8 @@ class SfmController {
       const double d = (path[i] - position).squaredNorm();
       if (d < best_d) best_d = d, best = i;
     }
-    return path[best];
+    // The closest point is usually behind: take the next one, the way forward.
+    return path[std::min(best + 1, path.size() - 1)];
   }
 
  private:

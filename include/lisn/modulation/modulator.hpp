@@ -17,7 +17,10 @@
 #include "lisn/core/sfm.hpp"
 #include "lisn/core/sfm_controller.hpp"
 
+#include <cstdint>
+#include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -49,6 +52,14 @@ struct RegionRequest {
   std::uint8_t cost = cost::kLethal;
 };
 
+/// One tool call as it was made and answered (for the record and for tests).
+struct ToolCallRecord {
+  std::string name;
+  std::string arguments;  ///< JSON text as received
+  bool ok = false;
+  std::string result;
+};
+
 /// A validated modulation, applied atomically by the fast loop. Empty optionals and lists
 /// mean "leave as it is"; `replace_entities` / `replace_regions` clear the previous ones first.
 struct Modulation {
@@ -62,6 +73,7 @@ struct Modulation {
   std::optional<double> goal_yaw;
   std::string text;                  ///< the modulator's own words (for the record)
   std::vector<std::string> notes;    ///< rejected calls and other messages, for the record
+  std::vector<ToolCallRecord> calls; ///< every tool call behind it, in order
 
   [[nodiscard]] bool empty() const {
     return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !replace_entities &&
@@ -69,11 +81,54 @@ struct Modulation {
   }
 };
 
-/// What the slow loop sees at a request.
+/// One instance a perception tool found (Grounded-SAM 2's role).
+struct PerceivedInstance {
+  int id = -1;               ///< the world's instance id: stable while tracked
+  std::string cls;           ///< canonical class ("doctor", "forklift", "forbidden zone")
+  std::string name;          ///< the instance's own name ("Doctor_1", "Forbidden Zone 4")
+  bool is_person = false;
+  bool is_region = false;
+  double confidence = 0.0;
+  int box_x0 = 0, box_y0 = 0, box_x1 = 0, box_y1 = 0;  ///< pixel box in the view
+  std::size_t pixels = 0;
+  Vec2 position = Vec2::Zero();  ///< map frame
+  std::vector<Vec2> footprint;   ///< map frame polygon
+};
+
+/// Points a perception tool put on a target (RoboPoint's role).
+struct PerceivedPoints {
+  std::string target;  ///< the class understood, empty if none
+  std::string name;
+  int instance_id = -1;
+  std::vector<Vec2> image_points;  ///< normalised to [0, 1]
+  std::vector<Vec2> world_points;  ///< map frame
+  std::string reason;              ///< why there are none
+};
+
+/// The perception tools a modulator may call, answering about the view of its request.
+class PerceptionTools {
+ public:
+  virtual ~PerceptionTools() = default;
+  virtual std::vector<PerceivedInstance> segment(std::span<const std::string> names) = 0;
+  virtual PerceivedPoints point(std::string_view text) = 0;
+};
+
+/// The rendered view sent with a request.
+struct ViewImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> jpeg;  ///< JPEG bytes
+};
+
+/// What the slow loop sees at a request. The pointers, when set, stay valid until the
+/// request's reply has been collected.
 struct Observation {
   double time_s = 0.0;
   std::string instruction;
   RobotState robot{};
+  const ControllerParams* params = nullptr;  ///< the controller's current parameters
+  PerceptionTools* perception = nullptr;
+  std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
 };
 
 /// A modulator's answer to one request.

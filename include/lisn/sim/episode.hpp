@@ -12,6 +12,8 @@
 #include "lisn/core/metrics.hpp"
 #include "lisn/core/planner.hpp"
 #include "lisn/modulation/modulator.hpp"
+#include "lisn/sim/camera.hpp"
+#include "lisn/sim/perception.hpp"
 #include "lisn/sim/scene.hpp"
 #include "lisn/sim/world.hpp"
 
@@ -41,8 +43,14 @@ struct EpisodeConfig {
   InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
   double people_tracking_range_m = 10.0;  ///< people farther away, or behind walls, are not tracked
   int end_after_collisions = 3;           ///< Arena ends an episode after 3
-  bool use_scenario_goal = true;          ///< navigate to the scenario's goal until a modulation sets one
+  /// Navigate to the scenario's goal until a modulation sets one. Unset: when the task says the
+  /// goal is given (`goal_given`), or when there is no slow loop (the plain-SFM ablation).
+  std::optional<bool> use_scenario_goal;
   std::optional<double> max_time_s;       ///< overrides the task's timeout (tests, short runs)
+  CameraSpec camera{};                    ///< the view rendered for each slow-loop request
+  PerceptionNoise perception_noise{};
+  bool encode_view = false;               ///< also JPEG-encode the view (a VLM needs it; rules do not)
+  int view_jpeg_quality = 85;
 };
 
 /// A modulation as it happened.
@@ -51,6 +59,8 @@ struct ModulationEvent {
   double applied_at_s = 0.0;
   std::string summary;             ///< what was applied
   std::vector<std::string> notes;  ///< rejected parts and messages
+  std::string text;                ///< the modulator's words
+  std::vector<ToolCallRecord> calls;  ///< the tool calls behind it
 };
 
 /// The planned path at a replan.

@@ -11,6 +11,7 @@
 /// entity made from a detection moves with the person without asking again.
 /// docs/simulator.md ("Perception stand-ins") compares them with the real models.
 
+#include "lisn/modulation/modulator.hpp"
 #include "lisn/sim/camera.hpp"
 
 #include <cstdint>
@@ -21,6 +22,8 @@
 #include <vector>
 
 namespace lisn::sim {
+
+class Perception;
 
 struct PerceptionNoise {
   double miss_rate = 0.0;        ///< probability that a visible instance is not reported
@@ -60,6 +63,25 @@ struct PointAnswer {
   [[nodiscard]] bool ok() const { return !image_points.empty(); }
 };
 
+/// The perception tools of one slow-loop request: a snapshot of the view and of the world's
+/// people and objects at request time, so a worker thread may call them while the sim moves on.
+class SnapshotPerceptionTools final : public PerceptionTools {
+ public:
+  SnapshotPerceptionTools(Perception& perception, CameraFrame frame, std::span<const PedestrianState> pedestrians,
+                          std::span<const DynamicObjectState> objects)
+      : perception_(perception), frame_(std::move(frame)), pedestrians_(pedestrians.begin(), pedestrians.end()),
+        objects_(objects.begin(), objects.end()) {}
+  std::vector<PerceivedInstance> segment(std::span<const std::string> names) override;
+  PerceivedPoints point(std::string_view text) override;
+  [[nodiscard]] const CameraFrame& frame() const { return frame_; }
+
+ private:
+  Perception& perception_;
+  CameraFrame frame_;
+  std::vector<PedestrianState> pedestrians_;
+  std::vector<DynamicObjectState> objects_;
+};
+
 class Perception {
  public:
   explicit Perception(const Scene& scene, PerceptionNoise noise = {}, std::uint64_t seed = 0);
@@ -70,6 +92,11 @@ class Perception {
   std::vector<Detection> segment(const CameraFrame& frame, const World& world, std::span<const std::string> names);
   /// Points on the visible target named in `text` ("the reception desk", "go to the forklift").
   PointAnswer point(const CameraFrame& frame, const World& world, std::string_view text);
+  /// The same on a snapshot of the world's people and objects (for a worker thread).
+  std::vector<Detection> segment(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
+                                 std::span<const DynamicObjectState> objects, std::span<const std::string> names);
+  PointAnswer point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
+                    std::span<const DynamicObjectState> objects, std::string_view text);
 
   /// The canonical class of a name ("physician" → "doctor", "pallet jack" → "forklift",
   /// "front desk" → "reception desk", "ward" → "patient room", "yellow line" → "forbidden

@@ -135,6 +135,9 @@ struct Task {
   Scene scene;
   std::vector<Scenario> scenarios;
   int repeats = 5;
+  /// Whether every method is handed the scenarios' goals (Public Area: the instruction only
+  /// constrains the way), or must find the target from the instruction (the others).
+  bool goal_given = false;
   Randomization randomization{};
   SuccessSpec success{};
   ScoringSpec scoring{};

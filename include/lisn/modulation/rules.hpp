@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// The rule-based modulator: the offline, deterministic stand-in for the VLM. It reads the
+/// instruction once (clauses and keywords, docs/modulators.md), then at every request makes
+/// the tool calls the paper's system prompt prescribes for those intents, through the same
+/// dispatcher and perception tools as the VLM:
+///   follow X      → set_follow_target{X, 1.5, 2.5}, sfm_people_weight 2.0, sfm_goal_weight 0.5
+///   go to X       → point_goal{X}, sfm_goal_weight 1.0
+///   hurry         → max_lin_vel 2.0, sfm_obstacle_weight 10, sfm_people_weight 5
+///   carefully     → max_lin_vel 0.8, sfm_obstacle_weight 20, sfm_people_weight 12
+///   avoid / do not enter / keep away from X → mark_region{X, avoid} (people: wider entities)
+///   stay in X     → mark_region{X, prefer}
+///   always        → segment_social_entities{person} (people seen become entities)
+/// An instruction with none of these intents gets a clear note and the safe default: stand
+/// still (max_lin_vel 0), rather than a guess.
+
+#include "lisn/modulation/modulator.hpp"
+#include "lisn/modulation/tools.hpp"
+
+#include <string>
+#include <vector>
+
+namespace lisn {
+
+/// What the rules understood of an instruction.
+struct InstructionIntent {
+  std::string follow;                 ///< whom to follow ("doctor"), empty if not a follow task
+  std::string go_to;                  ///< where to go ("reception desk"), empty if none
+  bool hurry = false;
+  bool careful = false;
+  std::vector<std::string> avoid;     ///< regions or people to keep away from
+  std::vector<std::string> prefer;    ///< regions to stay in
+  [[nodiscard]] bool understood() const { return !follow.empty() || !go_to.empty() || !avoid.empty() || !prefer.empty(); }
+};
+
+/// Parses an instruction (case-insensitive; clauses split at '.', ',', ';' and "and").
+InstructionIntent parseInstruction(const std::string& instruction);
+
+class RuleBasedModulator final : public SyncModulator {
+ public:
+  explicit RuleBasedModulator(SafetyEnvelope envelope = {}) : dispatcher_(envelope) {}
+  [[nodiscard]] std::string name() const override { return "rules"; }
+  /// The tool calls this modulator would make for `intent`, in order (for tests and docs).
+  static std::vector<ToolCall> plan(const InstructionIntent& intent);
+
+ protected:
+  Modulation compute(const Observation& obs) override;
+
+ private:
+  ToolDispatcher dispatcher_;
+  std::string parsed_for_;
+  InstructionIntent intent_;
+  int call_counter_ = 0;
+};
+
+}  // namespace lisn

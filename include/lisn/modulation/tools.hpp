@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// The slow loop's tools and their one dispatcher, shared by every modulator (VLM, rules,
+/// replay). A tool call arrives as a name and JSON arguments (text, as on the wire); the
+/// dispatcher validates it, applies it to a Modulation being built, and returns the text the
+/// model reads as the tool result. A rejected call changes nothing and says why.
+///
+/// Tools (docs/modulators.md):
+///   update_sfm_param{param_name, value}          a controller parameter by name
+///   segment_social_entities{object_names, cost_attributes?}
+///                                                 visible people/objects → social-costmap entities
+///   point_goal{target}                           the visible target → the navigation goal
+///   set_follow_target{target, d_min?, d_max?}    a visible person → the follow target and band
+///   mark_region{target, mode, cost?}             visible regions → avoid or prefer
+/// Accepted variants (LISN-FACTS §4): `param` for `param_name`; arguments as a JSON string or
+/// object (or a string holding a JSON object); cost attributes keyed by part of a name;
+/// `segment_social_entities_from_name` (the reference's name); the `multi_tool_use.parallel`
+/// wrapper of several calls.
+
+#include "lisn/modulation/modulator.hpp"
+
+#include <string>
+#include <vector>
+
+namespace lisn {
+
+struct ToolCall {
+  std::string id;         ///< the model's call id (synthesised when missing)
+  std::string name;
+  std::string arguments;  ///< JSON text: an object, or a string holding one
+};
+
+/// The safety envelope every tool call is held to (LISN-FACTS §2–§4).
+struct SafetyEnvelope {
+  double max_weight_step = 5.0;   ///< sfm_*_weight may change by at most this per update
+  double hw_max_linear = 2.0;     ///< the robot's |v| limit, m/s: max_lin_vel is capped to it
+  double hw_max_angular = 4.0;    ///< the robot's |ω| limit, rad/s: max_rot_vel is capped to it
+  double d_min_lo = 0.5, d_max_hi = 6.0;  ///< the follow band's bounds, m
+};
+
+/// What one call did.
+struct ToolOutcome {
+  std::string call_id;
+  std::string name;
+  bool ok = false;
+  std::string result;  ///< for the model: what was applied, clamped or rejected, and why
+};
+
+class ToolDispatcher {
+ public:
+  explicit ToolDispatcher(SafetyEnvelope envelope = {}) : envelope_(envelope) {}
+
+  /// Starts one update from the controller's current parameters (the weight-step limit is
+  /// relative to them; calls within the update chain).
+  void begin(const ControllerParams& current) { params_ = current; }
+  /// Runs `call`, adding what it sets to `m` and a record to m.calls.
+  ToolOutcome dispatch(const ToolCall& call, Modulation& m, PerceptionTools* perception);
+
+  /// The tools as an OpenAI `tools` array (JSON text).
+  static std::string schemasJson();
+  /// The tool names, in schema order.
+  static std::vector<std::string> toolNames();
+  [[nodiscard]] const SafetyEnvelope& envelope() const { return envelope_; }
+
+ private:
+  SafetyEnvelope envelope_;
+  ControllerParams params_{};
+};
+
+}  // namespace lisn
