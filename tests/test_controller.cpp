@@ -88,16 +88,20 @@ TEST_CASE("obstacle ahead: the rollout check stops the robot, it does not revers
   // it is the safety net whatever weights the slow loop sets.
   SfmController c(ControllerParams{.sfm_obstacle_weight = 0.0});
   const auto path = straightPath(Vec2(0, 0), Vec2(5, 0));
-  // A wall 0.6 m ahead of the centre (clearance 0.27 m), robot at 1 m/s: the rollout drives
-  // 2 × 0.1 s at ≈ 1.1 m/s, then brakes, ending ≈ 0.22 m on, inside robot_radius + 0.05.
+  // A wall 0.6 m ahead of the centre (clearance 0.27 m), robot at 2 m/s. The wall blocks the
+  // straight way to every path point from x = 0.3 on (they pass within 0.33 m of it), so the
+  // local goal is (0.2, 0), at the goal radius: the desired force brakes (−v/τ) to 1.6 m/s.
+  // The rollout drives 2 × 0.1 s at ≈ 1.6 m/s, then brakes, ending ≈ 0.38 m on, inside
+  // robot_radius + 0.05 of the wall: stop — as hard as the limits allow, 2 − 10·0.1 = 1 m/s.
   std::vector<Vec2> wall;
   for (double y = -1.0; y <= 1.0; y += 0.05) wall.emplace_back(0.6, y);
-  auto in = inputAt({Vec2(0, 0), 0.0}, path, 1.0);
+  auto in = inputAt({Vec2(0, 0), 0.0}, path, 2.0);
   in.obstacle_points = wall;
   const auto cmd = c.computeCommand(in);
   CHECK(cmd.status == ControllerStatus::kStoppedCollisionAhead);
-  CHECK(cmd.linear == 0.0);
+  CHECK_THAT(cmd.linear, WithinAbs(1.0, 1e-12));
   CHECK(cmd.forces.obstacle.norm() == 0.0);
+  CHECK_THAT(cmd.local_goal.x(), WithinAbs(0.2, 1e-9));
 
   SECTION("already in contact, the robot may still turn and drive away") {
     auto away = straightPath(Vec2(0, 0), Vec2(-5, 0));
@@ -164,16 +168,36 @@ TEST_CASE("no path: stop (within the deceleration limit)", "[core][controller]")
 }
 
 TEST_CASE("opposing desired and total force: stop", "[core][controller]") {
-  SfmController c;
-  const auto path = straightPath(Vec2(0, 0), Vec2(5, 0));
+  // The goal lies 0.3 m ahead, an obstacle 0.45 m beyond it (reachable: the segment to the
+  // goal passes 0.45 m from it), and a high obstacle weight: 60·e^{−(0.75 − 0.33)/0.2} =
+  // 7.35 m/s² backwards against a desired force of 1·(2 − 0)/0.5 = 4 m/s² forwards.
+  SfmController c(ControllerParams{.sfm_obstacle_weight = 60.0});
+  const std::array<Vec2, 2> path{Vec2(0, 0), Vec2(0.3, 0)};
   auto in = inputAt({Vec2(0, 0), 0.0}, path);
-  // A dense obstacle just ahead pushes back harder than the goal pulls.
-  std::vector<Vec2> ahead(20, Vec2(0.4, 0.0));
+  const std::array<Vec2, 1> ahead{Vec2(0.75, 0.0)};
   in.obstacle_points = ahead;
   const auto cmd = c.computeCommand(in);
+  CHECK_THAT(cmd.forces.obstacle.x(), WithinAbs(-60.0 * std::exp(-(0.75 - 0.33) / 0.2), 1e-9));
+  CHECK_THAT(cmd.forces.desired.x(), WithinAbs(4.0, 1e-12));
   REQUIRE(cmd.forces.total.x() < 0.0);
   CHECK(cmd.status == ControllerStatus::kStoppedOpposingForces);
   CHECK(cmd.linear == 0.0);
+}
+
+TEST_CASE("the local goal is never round a corner the robot would cut", "[core][controller]") {
+  SfmController c;
+  // An L-shaped path: 1 m east, then north. A wall corner point at (0.75, 0.35) blocks the
+  // straight line from the start to the path's points north of the corner.
+  const std::vector<Vec2> path{Vec2(0, 0), Vec2(0.5, 0), Vec2(1.0, 0), Vec2(1.0, 0.5), Vec2(1.0, 1.0)};
+  const std::array<Vec2, 1> corner{Vec2(0.75, 0.35)};
+  // Without obstacles the farthest point within 1.1 m is (1.0, 0.5) (≈ 1.118 m is too far),
+  // moved along its segment to the circle: (1.0, 0.458).
+  const Vec2 free_goal = c.localGoal(path, Vec2(0, 0));
+  CHECK_THAT(free_goal.x(), WithinAbs(1.0, 1e-9));
+  CHECK_THAT(free_goal.y(), WithinAbs(std::sqrt(1.1 * 1.1 - 1.0), 1e-9));
+  // With the corner: the segment to (1.0, 0.458) passes within 0.33 m of it; (1.0, 0) is clear.
+  const Vec2 goal = c.localGoal(path, Vec2(0, 0), corner);
+  CHECK_THAT(goal.y(), WithinAbs(0.0, 1e-9));
 }
 
 TEST_CASE("follow target: band force instead of its social force", "[core][controller]") {

@@ -238,6 +238,7 @@ TEST_CASE("a modulation applies at request time + latency, and changes the motio
   EpisodeConfig cfg;
   cfg.max_time_s = 15.0;
   cfg.latency.seconds = 2.0;
+  cfg.use_scenario_goal = true;  // the fixed modulation sets no goal
   const EpisodeResult r = runEpisode(task, 0, 0, 0, &modulator, cfg);
   REQUIRE(r.modulations.size() == 2);  // requests at t = 0 (the fixed one) and t = 10 (empty)
   CHECK(r.modulations[0].requested_at_s == 0.0);
