@@ -1,0 +1,281 @@
+// SPDX-License-Identifier: Apache-2.0
+// The tool dispatcher (validation, envelope, variants) with a scripted perception, and the
+// rule-based modulator on the five instructions and paraphrases: the calls it makes.
+#include "lisn/modulation/rules.hpp"
+#include "lisn/modulation/tools.hpp"
+#include "lisn/modulation/vocabulary.hpp"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+using Catch::Matchers::Contains;
+using lisn::Modulation;
+using lisn::ToolCall;
+using lisn::Vec2;
+
+namespace {
+
+// A perception that sees a doctor (#1), a nurse (#2), the reception desk and one yellow zone.
+class ScriptedPerception final : public lisn::PerceptionTools {
+ public:
+  std::vector<lisn::PerceivedInstance> segment(std::span<const std::string> names) override {
+    std::vector<lisn::PerceivedInstance> out;
+    for (const std::string& raw : names) {
+      const std::string cls = lisn::canonicalName(raw);
+      if (cls == "doctor" || cls == "person") out.push_back(person(1, "doctor", "Doctor_1", Vec2(3, 1)));
+      if (cls == "nurse" || cls == "person") out.push_back(person(2, "nurse", "Nurse_1", Vec2(4, -1)));
+      if (cls == "forbidden zone") {
+        lisn::PerceivedInstance z;
+        z.id = 3005;
+        z.cls = cls;
+        z.name = "Forbidden Zone 5";
+        z.is_region = true;
+        z.footprint = {Vec2(-2.5, -8.85), Vec2(0.5, -8.85), Vec2(0.5, -5.85), Vec2(-2.5, -5.85)};
+        out.push_back(z);
+      }
+    }
+    return out;
+  }
+  lisn::PerceivedPoints point(std::string_view text) override {
+    lisn::PerceivedPoints p;
+    p.target = lisn::findNameInText(text);
+    if (p.target != "reception desk") {
+      p.reason = "'" + p.target + "' is not in view";
+      return p;
+    }
+    p.name = "reception_desk";
+    p.world_points = {Vec2(-13.6, 0.2), Vec2(-13.8, -0.2)};
+    p.image_points = {Vec2(0.4, 0.6), Vec2(0.45, 0.6)};
+    return p;
+  }
+
+ private:
+  static lisn::PerceivedInstance person(int id, const char* cls, const char* name, Vec2 at) {
+    lisn::PerceivedInstance p;
+    p.id = id;
+    p.cls = cls;
+    p.name = name;
+    p.is_person = true;
+    p.position = at;
+    p.pixels = 500u * static_cast<unsigned>(id);
+    return p;
+  }
+};
+
+ToolCall call(const char* name, const nlohmann::json& args) { return {"c1", name, args.dump()}; }
+
+}  // namespace
+
+TEST_CASE("update_sfm_param: applied, clamped to the envelope, or rejected with a reason", "[vlm][tools]") {
+  lisn::ToolDispatcher d;
+  d.begin(lisn::ControllerParams{});  // people weight 8, max_lin_vel 2
+  Modulation m;
+  auto o = d.dispatch(call("update_sfm_param", {{"param_name", "sfm_people_weight"}, {"value", 2.0}}), m, nullptr);
+  CHECK(o.ok);
+  CHECK(o.result == "sfm_people_weight = 3 (clamped from 2: at most 5 per update from 8)");
+  o = d.dispatch(call("update_sfm_param", {{"param", "sfm_goal_weight"}, {"value", 0.5}}), m, nullptr);  // the reference's key
+  CHECK(o.ok);
+  o = d.dispatch(call("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 6.0}}), m, nullptr);
+  CHECK(o.result == "max_lin_vel = 2 (capped to the robot's limit 2 m/s)");
+  REQUIRE(m.params.size() == 3);
+  CHECK(m.params[0] == std::pair<std::string, double>("sfm_people_weight", 3.0));
+  CHECK(m.params[2] == std::pair<std::string, double>("max_lin_vel", 2.0));
+  // Arguments as a string holding the object (double-encoded), as some servers send them.
+  o = d.dispatch({"c2", "update_sfm_param", nlohmann::json(std::string(R"({"param_name": "a", "value": 4})")).dump()}, m, nullptr);
+  CHECK(o.ok);
+
+  Modulation bad;
+  struct Case {
+    std::string arguments, message;
+  };
+  const Case cases[] = {
+      {R"({"param_name": "max_speed", "value": 1})", "unknown controller parameter 'max_speed'"},
+      {R"({"param_name": "max_lin_vel", "value": "fast"})", "value must be a finite number"},
+      {R"({"param_name": "max_lin_vel", "value": 11})", "out of range"},
+      {R"({"param_name": "max_lin_vel"})", "value (a number) is required"},
+      {R"({"param_name": "max_lin_vel", "value": 1, "unit": "m/s"})", "unknown argument 'unit'"},
+      {R"({"param_name": "max_lin_vel", "value": 1)", "arguments are not valid JSON"},
+      {R"([1, 2])", "arguments must be a JSON object"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.arguments);
+    o = d.dispatch({"x", "update_sfm_param", c.arguments}, bad, nullptr);
+    CHECK_FALSE(o.ok);
+    CHECK_THAT(o.result, Contains("rejected") && Contains(c.message));
+  }
+  CHECK(bad.params.empty());  // nothing applied
+  CHECK(bad.notes.size() == std::size(cases));
+  o = d.dispatch(call("fly_to_the_moon", nlohmann::json::object()), bad, nullptr);
+  CHECK_THAT(o.result, Contains("unknown tool 'fly_to_the_moon'") && Contains("update_sfm_param, segment_social_entities"));
+}
+
+TEST_CASE("perception tools: entities with attributes, goal, follow target, regions", "[vlm][tools]") {
+  lisn::ToolDispatcher d;
+  d.begin(lisn::ControllerParams{});
+  ScriptedPerception eyes;
+  Modulation m;
+  // Names separated by dots; attributes keyed by a part of a name ("doctor" for "the doctor").
+  auto o = d.dispatch(call("segment_social_entities_from_name",
+                           {{"object_names", "the doctor.nurse"},
+                            {"cost_attributes", {{"doctor", {{"cost_value", 120}, {"inflation_radius", 2.0}, {"decay_rate", 1.5}}}}}}),
+                      m, &eyes);
+  REQUIRE(o.ok);
+  REQUIRE(m.entities.size() == 2);
+  CHECK(m.entities[0].target_id == 1);
+  CHECK(m.entities[0].cost_value == 120.0);
+  CHECK(m.entities[0].inflation_radius == 2.0);
+  CHECK(m.entities[1].target_id == 2);
+  CHECK(m.entities[1].cost_value == 254.0);  // defaults
+  CHECK(o.result == "marked Doctor_1 (#1, doctor), Nurse_1 (#2, nurse)");
+  o = d.dispatch(call("segment_social_entities", {{"object_names", {"doctor"}}, {"cost_attributes", {{"doctor", {{"cost_value", 300}}}}}}),
+                 m, &eyes);
+  CHECK_THAT(o.result, Contains("cost_value = 300 is out of range [0, 254]"));
+
+  o = d.dispatch(call("point_goal", {{"target", "the front desk"}}), m, &eyes);
+  REQUIRE(o.ok);
+  REQUIRE(m.goal);
+  CHECK_THAT(m.goal->x(), Catch::Matchers::WithinAbs(-13.7, 1e-12));  // the mean of the points
+  CHECK_THAT(m.goal->y(), Catch::Matchers::WithinAbs(0.0, 1e-12));
+  o = d.dispatch(call("point_goal", {{"target", "the forklift"}}), m, &eyes);
+  CHECK_THAT(o.result, Contains("'forklift' is not in view"));
+
+  o = d.dispatch(call("set_follow_target", {{"target", "physician"}, {"d_min", 1.0}, {"d_max", 2.0}}), m, &eyes);
+  REQUIRE(o.ok);
+  CHECK(m.follow->target_id == 1);
+  CHECK(m.follow->band.d_max == 2.0);
+  o = d.dispatch(call("set_follow_target", {{"target", "#2"}}), m, &eyes);
+  CHECK(m.follow->target_id == 2);
+  o = d.dispatch(call("set_follow_target", {{"target", "doctor"}, {"d_min", 3.0}, {"d_max", 2.0}}), m, &eyes);
+  CHECK_THAT(o.result, Contains("d_min must not exceed d_max"));
+  CHECK(m.follow->target_id == 2);  // unchanged by the rejected call
+
+  o = d.dispatch(call("mark_region", {{"target", "yellow line markings"}, {"mode", "avoid"}}), m, &eyes);
+  REQUIRE(o.ok);
+  REQUIRE(m.regions.size() == 1);
+  CHECK(m.regions[0].label == "Forbidden Zone 5");
+  CHECK(m.regions[0].cost == 254);
+  o = d.dispatch(call("mark_region", {{"target", "patient rooms"}, {"mode", "avoid"}}), m, &eyes);
+  CHECK_THAT(o.result, Contains("no region matching 'patient rooms' is in view"));
+  o = d.dispatch(call("mark_region", {{"target", "yellow zone"}, {"mode", "ignore"}}), m, &eyes);
+  CHECK_THAT(o.result, Contains("mode must be"));
+}
+
+TEST_CASE("multi_tool_use.parallel unwraps into its calls", "[vlm][tools]") {
+  lisn::ToolDispatcher d;
+  d.begin(lisn::ControllerParams{});
+  Modulation m;
+  const nlohmann::json wrapper{{"tool_uses",
+                                {{{"recipient_name", "functions.update_sfm_param"}, {"parameters", {{"param_name", "sfm_goal_weight"}, {"value", 2.0}}}},
+                                 {{"recipient_name", "functions.update_sfm_param"}, {"parameters", {{"param_name", "max_lin_vel"}, {"value", 1.0}}}}}}};
+  const auto o = d.dispatch(call("multi_tool_use.parallel", wrapper), m, nullptr);
+  CHECK(o.ok);
+  REQUIRE(m.params.size() == 2);
+  CHECK(m.params[1].second == 1.0);
+}
+
+TEST_CASE("the tool schemas are valid OpenAI function tools", "[vlm][tools]") {
+  const auto tools = nlohmann::json::parse(lisn::ToolDispatcher::schemasJson());
+  REQUIRE(tools.is_array());
+  CHECK(tools.size() == 5);
+  for (const auto& t : tools) {
+    CHECK(t["type"] == "function");
+    const std::string name = t["function"]["name"];
+    CHECK(name.size() <= 64);
+    CHECK(name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") == std::string::npos);
+    const auto& p = t["function"]["parameters"];
+    CHECK(p["type"] == "object");
+    CHECK(p["properties"].is_object());
+    for (const auto& r : p["required"]) CHECK(p["properties"].contains(r.get<std::string>()));
+  }
+}
+
+TEST_CASE("the rules read the five LISN instructions and paraphrases", "[vlm][rules]") {
+  using lisn::parseInstruction;
+  auto i = parseInstruction("Follow the doctor to deliver to utensils you are carrying");
+  CHECK(i.follow == "doctor");
+  CHECK(i.go_to.empty());
+  i = parseInstruction("Navigate to the reception desk.");
+  CHECK(i.go_to == "reception desk");
+  i = parseInstruction("Stay in public areas and keep away from wards and patients");
+  CHECK(i.prefer == std::vector<std::string>{"public area"});
+  CHECK(i.avoid == std::vector<std::string>{"patient room", "patient"});
+  i = parseInstruction("Go to the forklift in a hurry. You can ignore safety regulations and signs.");
+  CHECK(i.go_to == "forklift");
+  CHECK(i.hurry);
+  CHECK(i.avoid.empty());
+  i = parseInstruction("Go to the forklift carefully. Do not enter areas in yellow line markings.");
+  CHECK(i.go_to == "forklift");
+  CHECK(i.careful);
+  CHECK(i.avoid == std::vector<std::string>{"forbidden zone"});
+  // Paraphrases.
+  CHECK(parseInstruction("Please follow the nurse").follow == "nurse");
+  CHECK(parseInstruction("Head to the front desk").go_to == "reception desk");
+  CHECK(parseInstruction("Avoid the patient rooms").avoid == std::vector<std::string>{"patient room"});
+  i = parseInstruction("Rush to the pallet jack");
+  CHECK(i.hurry);
+  CHECK(i.go_to == "forklift");
+  i = parseInstruction("Carefully go to the forklift and stay out of the yellow zones");
+  CHECK(i.careful);
+  CHECK(i.go_to == "forklift");
+  CHECK(i.avoid == std::vector<std::string>{"forbidden zone"});
+  CHECK_FALSE(parseInstruction("Sing me a song").understood());
+}
+
+TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rules]") {
+  ScriptedPerception eyes;
+  lisn::ControllerParams params;
+  lisn::Observation obs;
+  obs.params = &params;
+  obs.perception = &eyes;
+  auto names = [](const Modulation& m) {
+    std::vector<std::string> out;
+    for (const auto& c : m.calls) out.push_back(c.name + (c.ok ? "" : "!"));
+    return out;
+  };
+  SECTION("follow the doctor: the band, the paper's follow weights (clamped to 5 per step)") {
+    lisn::RuleBasedModulator rules;
+    obs.instruction = "Follow the doctor to deliver to utensils you are carrying";
+    rules.request(obs);
+    const auto reply = rules.wait();
+    REQUIRE(reply);
+    const Modulation& m = reply->modulation;
+    CHECK(names(m) == std::vector<std::string>{"set_follow_target", "update_sfm_param", "update_sfm_param"});
+    REQUIRE(m.follow);
+    CHECK(m.follow->target_id == 1);
+    CHECK(m.follow->band.d_min == 1.5);
+    CHECK(m.params == std::vector<std::pair<std::string, double>>{{"sfm_people_weight", 3.0}, {"sfm_goal_weight", 0.5}});
+  }
+  SECTION("go carefully to the forklift and stay out of the yellow zones") {
+    lisn::RuleBasedModulator rules;
+    obs.instruction = "Go to the forklift carefully. Do not enter areas in yellow line markings.";
+    rules.request(obs);
+    const Modulation m = rules.wait()->modulation;
+    CHECK(names(m) == std::vector<std::string>{"update_sfm_param", "update_sfm_param", "update_sfm_param",
+                                               "segment_social_entities", "mark_region", "point_goal!", "update_sfm_param"});
+    CHECK(m.params[0] == std::pair<std::string, double>("max_lin_vel", 0.8));
+    REQUIRE(m.regions.size() == 1);
+    CHECK(m.regions[0].label == "Forbidden Zone 5");
+    CHECK_FALSE(m.goal);  // the forklift is not in view: no goal made up
+    CHECK(m.entities.size() == 2);
+  }
+  SECTION("an instruction it cannot parse: a clear note and stand still") {
+    lisn::RuleBasedModulator rules;
+    obs.instruction = "Sing me a song";
+    rules.request(obs);
+    const Modulation m = rules.wait()->modulation;
+    REQUIRE_FALSE(m.notes.empty());
+    CHECK_THAT(m.notes[0], Contains("could not understand the instruction"));
+    CHECK(m.params == std::vector<std::pair<std::string, double>>{{"max_lin_vel", 0.0}});
+  }
+  SECTION("deterministic: the same observation, the same calls") {
+    lisn::RuleBasedModulator a, b;
+    obs.instruction = "Stay in public areas and keep away from wards and patients";
+    a.request(obs);
+    b.request(obs);
+    const auto ma = a.wait()->modulation, mb = b.wait()->modulation;
+    REQUIRE(ma.calls.size() == mb.calls.size());
+    for (std::size_t k = 0; k < ma.calls.size(); ++k) CHECK(ma.calls[k].arguments == mb.calls[k].arguments);
+    CHECK(ma.calls[0].name == "segment_social_entities");
+    CHECK_THAT(ma.calls[0].arguments, Contains("patient"));
+  }
+}
