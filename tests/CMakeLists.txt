@@ -36,3 +36,7 @@ foreach(mode find_package add_subdirectory)
       --test-command lisn_consumer)
 endforeach()
 set_tests_properties(consumer_find_package PROPERTIES FIXTURES_REQUIRED lisn_installed)
+
+# lisn_bench end to end.
+add_test(NAME lisn_bench_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:lisn_bench>)
+set_tests_properties(lisn_bench_cli PROPERTIES TIMEOUT 600)

@@ -9,7 +9,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <array>
 #include <deque>
+#include <span>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -20,6 +22,10 @@
 
 namespace lisn::sim {
 namespace {
+
+constexpr double kHintLifetimeS = 2.0;  // a VLM-Social-Nav suggestion expires
+constexpr double kActionHoldS = 0.8;    // and its action is held
+constexpr double kDepthEStopM = 0.55;   // its depth e-stop
 
 using Json = nlohmann::ordered_json;
 
@@ -61,6 +67,87 @@ bool goalReached(const SuccessSpec::Goal& goal, const std::vector<const NamedReg
 }
 
 Json vec(const Vec2& v) { return Json::array({v.x(), v.y()}); }
+
+struct Velocity {
+  double v = 0.0, w = 0.0;
+  bool reached = false;
+};
+
+// VLM-Nav's "simple tracker": turn toward the waypoint, then drive at 0.5 m/s; stop for a
+// LiDAR return within the robot's width just ahead. No costmap, no SFM.
+Velocity trackWaypoint(const RobotState& robot, const std::optional<Vec2>& goal, const std::optional<double>& goal_yaw,
+                       std::span<const Vec2> scan, double radius) {
+  Velocity c;
+  if (!goal) return c;
+  const Vec2 to = *goal - robot.pose.position;
+  const double dist = to.norm();
+  if (dist < 0.15) {
+    const double err = goal_yaw ? wrapAngle(*goal_yaw - robot.pose.yaw) : 0.0;
+    if (std::abs(err) < 0.2) c.reached = true;
+    else c.w = std::clamp(1.5 * err, -1.0, 1.0);
+    return c;
+  }
+  const double alpha = wrapAngle(angleOf(to) - robot.pose.yaw);
+  c.w = std::clamp(1.5 * alpha, -1.0, 1.0);
+  if (std::abs(alpha) < 0.25) c.v = std::min(0.5, dist);
+  for (const Vec2& o : scan) {
+    const Vec2 rel = robot.pose.toLocal(o);
+    if (rel.x() > 0.0 && rel.x() < radius + 0.25 && std::abs(rel.y()) < radius + 0.05) c.v = 0.0;
+  }
+  return c;
+}
+
+// The smallest forward distance to a LiDAR return within ±30° of the heading.
+double frontClearance(const Pose2& pose, std::span<const Vec2> scan) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Vec2& o : scan) {
+    const Vec2 rel = pose.toLocal(o);
+    if (rel.x() > 0.0 && std::abs(std::atan2(rel.y(), rel.x())) < kPi / 6) best = std::min(best, rel.norm());
+  }
+  return best;
+}
+
+// VLM-Social-Nav's planner (LISN-FACTS §5): 14 candidates, each rolled out for 1 s and scored
+// α·C_goal + β·C_obst + γ·(w_l|v − v_h| + w_a|ω − ω_h|) with α 0.3, β 1.0, γ 0.8, w_l = w_a = 1;
+// the obstacle term is the candidate's own (the reference's was the same for every
+// candidate); after the argmin, ω is pulled 0.45 of the way toward ω_h.
+Velocity scoreCandidates(const RobotState& robot, const std::optional<Vec2>& goal, std::span<const Vec2> scan, double radius,
+                         const std::optional<std::pair<double, double>>& hint) {
+  static constexpr std::array<std::pair<double, double>, 14> kCandidates{{{0.25, 0.5}, {0.25, -0.5}, {0.25, 0.25}, {0.25, -0.25},
+                                                                           {0.25, 0.0}, {0.10, 0.6}, {0.10, -0.6}, {0.10, 0.0},
+                                                                           {0.0, 0.7}, {0.0, -0.7}, {0.0, 0.0}, {-0.10, 0.3},
+                                                                           {-0.10, -0.3}, {-0.10, 0.0}}};
+  Velocity best;
+  if (!goal && !hint) {
+    best.w = 0.5;  // nothing to go for: turn and look
+    return best;
+  }
+  double best_cost = std::numeric_limits<double>::infinity();
+  const double now_dist = goal ? (*goal - robot.pose.position).norm() : 0.0;
+  for (const auto& [v, w] : kCandidates) {
+    Pose2 p = robot.pose;
+    double clearance = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 10; ++k) {
+      p.position += v * 0.1 * unitFromAngle(p.yaw + 0.05 * w);
+      p.yaw = wrapAngle(p.yaw + 0.1 * w);
+      for (const Vec2& o : scan)
+        if ((o - robot.pose.position).squaredNorm() < 9.0) clearance = std::min(clearance, (o - p.position).norm() - radius);
+    }
+    const double c_obst = clearance <= 0.0 ? 100.0 : std::max(0.0, 1.0 - clearance / 1.0);
+    double c_goal = 0.0;
+    if (goal) {
+      const double progress = (now_dist - (*goal - p.position).norm()) / 0.5;  // 0.5 m/s·1 s = 1
+      c_goal = -progress + 0.5 * std::abs(wrapAngle(angleOf(*goal - p.position) - p.yaw)) / kPi;
+    }
+    const double social = hint ? std::abs(v - hint->first) + std::abs(w - hint->second) : 0.0;
+    const double cost = 0.3 * c_goal + 1.0 * c_obst + 0.8 * social;
+    if (cost < best_cost) best_cost = cost, best.v = v, best.w = w;
+  }
+  if (hint) best.w += 0.45 * (hint->second - best.w);
+  best.v = std::clamp(best.v, -0.5, 0.5);
+  best.w = std::clamp(best.w, -1.2, 1.2);
+  return best;
+}
 Json optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
 
 }  // namespace
@@ -153,6 +240,12 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     return std::nullopt;
   };
 
+  LidarScan scan;
+  bool waypoint_done = false;                     // VLM-Nav: the tracker reached its waypoint
+  std::optional<std::pair<double, double>> hint;  // VLM-Social-Nav: the latest suggestion
+  double hint_at = -1e9, hold_until = -1e9;
+  double held_v = 0.0, held_w = 0.0;
+
   auto apply = [&](const ModulationReply& reply, double now) {
     ModulationEvent ev;
     ev.requested_at_s = reply.requested_at_s;
@@ -223,7 +316,27 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
         ev.notes.push_back(err.what());
       }
     }
-    if (m.goal) {
+    if (m.velocity_hint) {
+      hint = m.velocity_hint;
+      hint_at = now;
+      summary << "hint:(" << m.velocity_hint->first << "," << m.velocity_hint->second << ") ";
+    }
+    if (m.goal && config.fast_loop == FastLoop::kWaypointTracker && !m.goal_yaw) {
+      // VLM-Nav's candidate rays end on navigable floor: clip the chosen ray to the free
+      // distance the LiDAR sees along it (robot radius + 0.1 m of clearance).
+      const Vec2 from = world.robot().pose.position;
+      const Vec2 dir = normalizedOr(*m.goal - from, Vec2::Zero());
+      double free = (*m.goal - from).norm();
+      for (const Vec2& o : scan.points) {
+        const Vec2 rel = o - from;
+        const double along = rel.dot(dir);
+        if (along > 0.0 && std::abs(rel.x() * dir.y() - rel.y() * dir.x()) < config.world.robot.radius + 0.1)
+          free = std::min(free, along - config.world.robot.radius - 0.1);
+      }
+      goal = from + std::max(0.0, free) * dir;
+      goal_yaw.reset();
+      summary << "waypoint:(" << goal->x() << "," << goal->y() << ") ";
+    } else if (m.goal) {
       goal = m.goal;
       goal_yaw = m.goal_yaw;
       summary << "goal:(" << m.goal->x() << "," << m.goal->y() << ") ";
@@ -243,7 +356,6 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   const long modulation_every = every(config.modulation_period_s);
   const long max_steps = std::lround(timeout / physics_dt);
 
-  LidarScan scan;
   std::vector<TrackedPerson> tracked;
   std::deque<std::pair<double, ModulationReply>> pending;  // (apply at, reply), in request order
   std::vector<double> step_us;
@@ -260,8 +372,23 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     const double t = static_cast<double>(step) * physics_dt;
     const RobotState robot = world.robot();
 
-    if (modulator && step % modulation_every == 0) {
+    // When the slow loop is asked: on its period (the modulator), after each waypoint
+    // (VLM-Nav), or every third planner tick while a person is in view (VLM-Social-Nav); the
+    // triggered ones only with no reply outstanding. Always at t = 0.
+    bool ask = false;
+    if (modulator) {
+      switch (config.fast_loop) {
+        case FastLoop::kSocialForce: ask = step % modulation_every == 0; break;
+        case FastLoop::kWaypointTracker: ask = step == 0 || (waypoint_done && pending.empty() && step % control_every == 0); break;
+        case FastLoop::kCandidateScorer:
+          ask = step == 0 || (pending.empty() && step % (3 * control_every) == 0 && !tracked.empty());
+          break;
+      }
+    }
+    if (ask) {
+      waypoint_done = false;
       Observation obs;
+      if (task.goal_given && scenario.goal) obs.given_goal = scenario.goal->position;
       obs.time_s = t;
       obs.instruction = task.instruction;
       obs.robot = robot;
@@ -323,23 +450,44 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
           tick_yaw = angleOf(*at - robot.pose.position);
         }
       }
-      ControllerInput in;
-      in.robot = robot;
-      in.people = tracked;
-      in.obstacle_points = scan.points;
-      in.time_s = t;
-      in.goal_yaw = tick_yaw;
-      if (follow_id) {
-        in.follow_target_id = follow_id;
-        in.follow_band = follow->band;
+      double cmd_v = 0.0, cmd_w = 0.0;
+      if (config.fast_loop == FastLoop::kSocialForce) {
+        ControllerInput in;
+        in.robot = robot;
+        in.people = tracked;
+        in.obstacle_points = scan.points;
+        in.time_s = t;
+        in.goal_yaw = tick_yaw;
+        if (follow_id) {
+          in.follow_target_id = follow_id;
+          in.follow_band = follow->band;
+        }
+        if (tick_goal) {
+          if (planner.update(costmap, t, robot.pose.position, *tick_goal))
+            result.paths.push_back({t, toString(planner.result().status), planner.result().path});
+          if (planner.result().ok()) in.path = planner.result().path;
+        }
+        const ControllerCommand cmd = controller.computeCommand(in);
+        cmd_v = cmd.linear, cmd_w = cmd.angular;
+      } else if (config.fast_loop == FastLoop::kWaypointTracker) {
+        const auto c = trackWaypoint(robot, goal, goal_yaw, scan.points, config.world.robot.radius);
+        cmd_v = c.v, cmd_w = c.w;
+        if (c.reached && goal) {
+          waypoint_done = true;
+          goal.reset();
+          goal_yaw.reset();
+        }
+      } else {
+        const bool fresh = hint && t - hint_at <= kHintLifetimeS;
+        if (t >= hold_until) {
+          const auto c = scoreCandidates(robot, goal, scan.points, config.world.robot.radius, fresh ? hint : std::nullopt);
+          held_v = c.v, held_w = c.w;
+          hold_until = t + kActionHoldS;
+        }
+        cmd_v = held_v, cmd_w = held_w;
+        if (cmd_v > 0.0 && frontClearance(robot.pose, scan.points) < kDepthEStopM) cmd_v = 0.0;  // the depth e-stop
       }
-      if (tick_goal) {
-        if (planner.update(costmap, t, robot.pose.position, *tick_goal))
-          result.paths.push_back({t, toString(planner.result().status), planner.result().path});
-        if (planner.result().ok()) in.path = planner.result().path;
-      }
-      const ControllerCommand cmd = controller.computeCommand(in);
-      world.setCommand(cmd.linear, cmd.angular);
+      world.setCommand(cmd_v, cmd_w);
       step_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - step_start).count());
     }
 

@@ -71,13 +71,15 @@ struct Modulation {
   bool replace_regions = false;
   std::optional<Vec2> goal;          ///< map frame
   std::optional<double> goal_yaw;
+  /// A velocity suggestion (v_h m/s, ω_h rad/s): VLM-Social-Nav's "Move DIRECTION with SPEED".
+  std::optional<std::pair<double, double>> velocity_hint;
   std::string text;                  ///< the modulator's own words (for the record)
   std::vector<std::string> notes;    ///< rejected calls and other messages, for the record
   std::vector<ToolCallRecord> calls; ///< every tool call behind it, in order
 
   [[nodiscard]] bool empty() const {
-    return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !replace_entities &&
-           !replace_regions;
+    return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !velocity_hint &&
+           !replace_entities && !replace_regions;
   }
 };
 
@@ -127,6 +129,7 @@ struct Observation {
   std::string instruction;
   RobotState robot{};
   const ControllerParams* params = nullptr;  ///< the controller's current parameters
+  std::optional<Vec2> given_goal;            ///< the task's navigation goal, when every method is given it
   PerceptionTools* perception = nullptr;
   std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
 };

@@ -30,8 +30,16 @@ struct LatencyModel {
   bool use_measured = false;    ///< use the reply's measured wall latency when it has one
 };
 
+/// Which fast loop drives the robot.
+enum class FastLoop : std::uint8_t {
+  kSocialForce,     ///< costmap → A* → SFM controller (the modulator, and the plain-SFM ablation)
+  kWaypointTracker, ///< VLM-Nav: the slow loop's waypoint, reached by a simple tracker
+  kCandidateScorer, ///< VLM-Social-Nav: 14 candidate (v, ω) scored at 10 Hz with the slow loop's hint
+};
+
 struct EpisodeConfig {
   WorldConfig world{};
+  FastLoop fast_loop = FastLoop::kSocialForce;
   double control_period_s = 0.1;      ///< fast loop
   double lidar_period_s = 0.1;
   double record_period_s = 0.1;

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
+# End-to-end tests of lisn_bench (run by ctest): listing, one short episode per method and
+# task, bad flags and a broken task file (exit 2 with a message), the --out files, and the
+# byte-identity of results.json across --jobs and across sharding + merge.
+set -u
+bench="$1"
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+pass=0
+check() {  # check NAME COMMAND...: the command must succeed
+  local name="$1"; shift
+  if "$@"; then pass=$((pass + 1)); else echo "FAIL: $name"; fails=$((fails + 1)); fi
+}
+expect_exit() {  # expect_exit CODE PATTERN ARGS...: exit code CODE and PATTERN on stderr
+  local code="$1" pattern="$2"; shift 2
+  "$bench" "$@" >"$tmp/out" 2>"$tmp/err"
+  local got=$?
+  if [ "$got" -eq "$code" ] && grep -q -- "$pattern" "$tmp/err"; then pass=$((pass + 1)); else
+    echo "FAIL: lisn_bench $* exited $got (expected $code), stderr:"; cat "$tmp/err"; fails=$((fails + 1)); fi
+}
+
+check "--list" bash -c "'$bench' --list | grep -q follow_doctor && '$bench' --list | grep -q vlm_social_nav"
+check "--help" bash -c "'$bench' --help | grep -q -- '--shard i/n'"
+
+# One short episode per method and task.
+for task in follow_doctor reception_desk public_area forklift_hurry forklift_careful; do
+  check "all methods on $task" bash -c "'$bench' --task $task --method all --scenario 1 --repeats 1 --max-time 12 --jobs 2 2>/dev/null | grep -q 'vlm_social_nav'"
+done
+
+# Bad input: exit 2 and a message that names the problem.
+expect_exit 2 "unknown method 'teleport'" --task follow_doctor --method teleport
+expect_exit 2 "unknown argument '--speed'" --task follow_doctor --speed 3
+expect_exit 2 "--repeats expects an integer" --task follow_doctor --repeats many
+expect_exit 2 "--task is required" --method all
+expect_exit 2 "unknown task 'follow_nurse'" --task follow_nurse
+expect_exit 2 "has scenarios 1..3" --task follow_doctor --scenario 9
+expect_exit 2 "--shard expects i/n" --task follow_doctor --shard 2
+printf '{"title": "Broken", "instruction": "x", "scene": "scenes/hospital.json", "repeats": 1, "timeout_s": 10, "success": {}, "scenarios": [], "colour": 1}' > "$tmp/broken.json"
+expect_exit 2 "broken.json: /: unknown key 'colour'" --task "$tmp/broken.json"
+
+# --out: the files exist and parse (merge reads results.json back); results.json holds the
+# episode and summary fields the docs promise.
+"$bench" --task reception_desk --method all --repeats 1 --max-time 15 --jobs 1 --out "$tmp/j1" >/dev/null 2>&1
+check "results.json written" test -s "$tmp/j1/results.json"
+check "summary.csv written" bash -c "head -1 '$tmp/j1/summary.csv' | grep -q '^task,method,n,success_rate'"
+check "timing.json written" test -s "$tmp/j1/timing.json"
+check "trajectories written" test -s "$tmp/j1/trajectories/reception_desk_modulator_s1_r0.jsonl"
+check "plots written" bash -c "grep -q '<svg' '$tmp/j1/plots/reception_desk_vlm_nav_s2_r0.svg'"
+for key in '"version"' '"episodes"' '"summary"' '"path_smoothness"' '"subject_score"' '"region_score"' '"time_to_goal_s"' \
+           '"path_length_m"' '"min_person_distance_m"' '"success_rate"' '"collision_rate"'; do
+  check "results.json has $key" grep -q "$key" "$tmp/j1/results.json"
+done
+check "results.json parses" "$bench" merge "$tmp/j1" --out "$tmp/reparsed"
+
+# Byte-identity: --jobs 1 = --jobs 2; shards 1/2 + 2/2 merged = unsharded.
+"$bench" --task reception_desk --method all --repeats 1 --max-time 15 --jobs 2 --out "$tmp/j2" >/dev/null 2>&1
+check "results.json identical for --jobs 1 and 2" cmp -s "$tmp/j1/results.json" "$tmp/j2/results.json"
+"$bench" --task reception_desk --method all --repeats 1 --max-time 15 --shard 1/2 --out "$tmp/s1" >/dev/null 2>&1
+"$bench" --task reception_desk --method all --repeats 1 --max-time 15 --shard 2/2 --out "$tmp/s2" >/dev/null 2>&1
+"$bench" merge "$tmp/s1" "$tmp/s2" --out "$tmp/merged" >/dev/null
+check "sharded then merged = unsharded" cmp -s "$tmp/j1/results.json" "$tmp/merged/results.json"
+check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
+
+echo "$pass passed, $fails failed"
+[ "$fails" -eq 0 ]
