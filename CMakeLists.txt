@@ -47,11 +47,13 @@ target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 # the rule-based and VLM modulators, record and replay. httplib and nlohmann-json stay private.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(lisn_modulation STATIC src/modulation/vocabulary.cpp src/modulation/tools.cpp src/modulation/rules.cpp
-            src/modulation/baselines.cpp)
+            src/modulation/baselines.cpp src/modulation/vlm.cpp)
 add_library(lisn::modulation ALIAS lisn_modulation)
 set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_modulation PUBLIC lisn_core PRIVATE nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
                       $<BUILD_INTERFACE:lisn_warnings>)
+target_link_libraries(lisn_modulation PUBLIC Threads::Threads)
+target_compile_definitions(lisn_modulation PRIVATE LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks")
 target_include_directories(lisn_modulation PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 

@@ -16,8 +16,10 @@ add_executable(lisn_tests
   test_sim.cpp
   test_tasks.cpp
   test_camera.cpp
-  test_modulation.cpp)
-target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json lisn_warnings)
+  test_modulation.cpp
+  test_vlm.cpp)
+target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json
+                      PkgConfig::HTTPLIB Threads::Threads lisn_warnings)
 catch_discover_tests(lisn_tests)
 
 # The consumer: an outside project builds against LISN via find_package (from an installed

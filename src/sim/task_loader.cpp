@@ -556,6 +556,13 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
         scenario.pedestrians.push_back(std::move(p));
       }
     }
+    // Nobody may start on the robot, whatever the randomisation draws.
+    const double margin = 0.267 + t.randomization.start_xy_m + t.randomization.pedestrian_start_offset_m + 0.1;
+    for (const PedestrianSpec& p : scenario.pedestrians)
+      if ((p.start - scenario.robot_start.position).norm() < margin + p.radius)
+        s.problem("pedestrian '" + p.name + "' starts " + std::to_string((p.start - scenario.robot_start.position).norm()) +
+                  " m from the robot; with the randomisation it could start on it (keep at least " +
+                  std::to_string(margin + p.radius) + " m)");
     if (t.success.follow) {
       const bool present = std::any_of(scenario.pedestrians.begin(), scenario.pedestrians.end(), [&](const PedestrianSpec& p) {
         return p.name == t.success.follow->subject || p.type == t.success.follow->subject;

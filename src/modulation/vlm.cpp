@@ -1,0 +1,396 @@
+// SPDX-License-Identifier: Apache-2.0
+// The VLM modulator. One exchange = up to tool_rounds HTTP calls: the conversation (system
+// prompt, instruction, a bounded history, the current view), the model's tool calls
+// dispatched through the one ToolDispatcher, perception results sent back as `tool`
+// messages, until the model stops calling tools. httplib is used only in this file.
+#include "lisn/modulation/vlm.hpp"
+
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdlib>
+#include <deque>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "lisn/core/random.hpp"
+
+namespace lisn {
+namespace {
+
+using Json = nlohmann::json;
+
+std::string base64(const std::vector<std::uint8_t>& bytes) {
+  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < bytes.size(); i += 3) {
+    const std::uint32_t n = (std::uint32_t{bytes[i]} << 16) | (i + 1 < bytes.size() ? std::uint32_t{bytes[i + 1]} << 8 : 0u) |
+                            (i + 2 < bytes.size() ? std::uint32_t{bytes[i + 2]} : 0u);
+    out += kAlphabet[(n >> 18) & 63];
+    out += kAlphabet[(n >> 12) & 63];
+    out += i + 1 < bytes.size() ? kAlphabet[(n >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kAlphabet[n & 63] : '=';
+  }
+  return out;
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return {};
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// What one HTTP call gave.
+struct HttpResult {
+  int status = 0;      // 0: no HTTP response at all
+  std::string body;
+  std::string error;   // transport error, for the note
+  double latency_s = 0.0;
+  std::optional<double> retry_after_s;
+};
+
+// Parses the model's reply: tool calls (native or JSON in the text) and its text. Returns an
+// error message when the reply is not a usable completion.
+std::string parseReply(const std::string& body, int status, std::vector<ToolCall>& calls, std::string& text, Json& assistant,
+                       bool& is_quota) {
+  Json j;
+  try {
+    j = Json::parse(body);
+  } catch (const Json::parse_error& e) {
+    if (status >= 400) return "HTTP " + std::to_string(status) + " with a body that is not JSON";
+    return std::string("the reply is not valid JSON (") + e.what() + ")";
+  }
+  if (j.is_object() && j.contains("error")) {  // OpenAI-style, also with HTTP 200 (LM Studio)
+    const Json& e = j["error"];
+    const std::string msg = e.is_object() ? e.value("message", e.dump()) : e.dump();
+    const std::string code = e.is_object() && e.contains("code") ? (e["code"].is_string() ? e["code"].get<std::string>() : e["code"].dump()) : "";
+    const std::string type = e.is_object() ? e.value("type", "") : "";
+    is_quota = code == "insufficient_quota" || type == "insufficient_quota";
+    return "the server answered with an error (HTTP " + std::to_string(status) + "): " + msg + (code.empty() ? "" : " [" + code + "]");
+  }
+  if (j.is_object() && j.value("object", "") == "error") return "the server answered with an error: " + j.value("message", j.dump());
+  if (status >= 400) return "HTTP " + std::to_string(status);
+  if (!j.is_object() || !j.contains("choices") || !j["choices"].is_array() || j["choices"].empty())
+    return "the reply has no choices";
+  const Json& msg = j["choices"][0].value("message", Json::object());
+  if (msg.contains("content") && msg["content"].is_string()) text = msg["content"].get<std::string>();
+  int synthesised = 0;
+  if (msg.contains("tool_calls") && msg["tool_calls"].is_array()) {  // whatever finish_reason says
+    for (const Json& c : msg["tool_calls"]) {
+      const Json fn = c.value("function", Json::object());
+      ToolCall call;
+      call.id = c.contains("id") && c["id"].is_string() ? c["id"].get<std::string>() : "call_" + std::to_string(++synthesised);
+      call.name = fn.value("name", "");
+      const Json& args = fn.contains("arguments") ? fn["arguments"] : Json::object();
+      call.arguments = args.is_string() ? args.get<std::string>() : args.dump();  // objects: llama-server, Ollama
+      calls.push_back(call);
+    }
+  }
+  if (calls.empty() && !text.empty()) {
+    // JSON in the reply text (servers without tools; LISN's variant):
+    // {"description", "objects", "tool_calls": [{"tool": ..., "args": {...}}]}
+    const auto a = text.find('{'), b = text.rfind('}');
+    if (a != std::string::npos && b != std::string::npos && b > a) {
+      try {
+        const Json inner = Json::parse(text.substr(a, b - a + 1));
+        if (inner.contains("tool_calls") && inner["tool_calls"].is_array())
+          for (const Json& c : inner["tool_calls"])
+            calls.push_back({"call_" + std::to_string(++synthesised), c.value("tool", c.value("name", "")),
+                             c.contains("args") ? (c["args"].is_string() ? c["args"].get<std::string>() : c["args"].dump()) : "{}"});
+      } catch (const Json::parse_error&) {
+        // prose that happens to contain braces: no calls
+      }
+    }
+  }
+  if (calls.empty() && text.empty()) return "the reply is empty (no content, no tool calls)";
+  assistant = {{"role", "assistant"}, {"content", text.empty() ? Json(nullptr) : Json(text)}};
+  if (!calls.empty()) {
+    Json tc = Json::array();
+    for (const ToolCall& c : calls)
+      tc.push_back({{"id", c.id}, {"type", "function"}, {"function", {{"name", c.name}, {"arguments", c.arguments}}}});
+    assistant["tool_calls"] = tc;
+  }
+  return {};
+}
+
+}  // namespace
+
+void validateVlmConfig(const VlmConfig& c) {
+  if (c.endpoint.rfind("http://", 0) != 0 && c.endpoint.rfind("https://", 0) != 0)
+    throw std::invalid_argument("--endpoint must be an http:// or https:// URL, e.g. http://127.0.0.1:8000/v1 (got '" + c.endpoint + "')");
+  if (c.model.empty()) throw std::invalid_argument("--model is required with the vlm backend, e.g. --model gpt-4o");
+  if (!c.api_key_env.empty() && !std::getenv(c.api_key_env.c_str()))
+    throw std::invalid_argument("the environment variable " + c.api_key_env + " (--api-key-env) is not set");
+  if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1)
+    throw std::invalid_argument("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1");
+}
+
+// The exchange logic, shared by the live client (HTTP transport) and the replay (recorded).
+class Exchange {
+ public:
+  using Transport = std::function<HttpResult(const std::string& body)>;
+
+  Exchange(const VlmConfig& config, Transport transport) : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope) {
+    std::string file = config.system_prompt_file;
+    if (file.empty()) {
+      const char* env = std::getenv("LISN_TASKS_DIR");
+      file = std::string(env && *env ? env :
+#ifdef LISN_SOURCE_TASKS_DIR
+                                     LISN_SOURCE_TASKS_DIR
+#else
+                                     "tasks"
+#endif
+                         ) +
+             "/prompts/modulator.md";
+    }
+    system_prompt_ = readFile(file);
+    if (system_prompt_.empty()) system_prompt_ = "You modulate a social-force navigation controller through tools.";
+  }
+
+  ModulationReply run(const Observation& obs, Rng& rng) {
+    ModulationReply reply;
+    reply.requested_at_s = obs.time_s;
+    Modulation m;
+    dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});
+    Json messages = Json::array();
+    messages.push_back({{"role", "system"}, {"content", system_prompt_}});
+    messages.push_back({{"role", "user"}, {"content", obs.instruction}});
+    for (const Json& h : history_) messages.push_back(h);
+    Json view = {{"role", "user"}};
+    Json parts = Json::array({{{"type", "text"}, {"text", "Current view at t = " + std::to_string(obs.time_s) + " s."}}});
+    if (obs.view && !obs.view->jpeg.empty())
+      parts.push_back({{"type", "image_url"},
+                       {"image_url", {{"url", "data:image/jpeg;base64," + base64(obs.view->jpeg)}, {"detail", config_.image_detail}}}});
+    view["content"] = parts;
+    messages.push_back(view);
+    double latency = 0.0;
+    std::string last_text;
+    const bool use_tools = config_.protocol != VlmConfig::Protocol::kJsonText;
+    for (int round = 0; round < config_.tool_rounds; ++round) {
+      Json body{{"model", config_.model}, {"messages", messages}, {"max_tokens", config_.max_tokens},
+                {"temperature", config_.temperature}};
+      if (use_tools) {
+        body["tools"] = Json::parse(ToolDispatcher::schemasJson());
+        body["tool_choice"] = "auto";
+      }
+      HttpResult r;
+      std::vector<ToolCall> calls;
+      std::string text, error;
+      Json assistant;
+      for (int attempt = 0;; ++attempt) {
+        r = transport_(body.dump());
+        latency += r.latency_s;
+        calls.clear();
+        text.clear();
+        bool quota = false;
+        if (r.status == 0) error = r.error.empty() ? "no response" : r.error;
+        else error = parseReply(r.body, r.status, calls, text, assistant, quota);
+        const bool retryable = !quota && (r.status == 429 || r.status >= 500);
+        if (error.empty() || !retryable || attempt >= config_.retries) {
+          if (quota) error += " (insufficient quota: not retried)";
+          break;
+        }
+        const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);
+        std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 30.0)));
+      }
+      if (!error.empty()) {  // the fast loop keeps the last valid modulation
+        Modulation failed;
+        failed.notes.push_back("vlm: " + error + " (round " + std::to_string(round + 1) + ")");
+        reply.modulation = std::move(failed);
+        reply.measured_latency_s = latency;
+        return reply;
+      }
+      last_text = text;
+      if (calls.empty()) break;
+      messages.push_back(assistant);
+      bool perception_called = false;
+      for (const ToolCall& c : calls) {
+        const ToolOutcome o = dispatcher_.dispatch(c, m, obs.perception);
+        perception_called = perception_called || c.name != "update_sfm_param";
+        messages.push_back({{"role", "tool"}, {"tool_call_id", c.id}, {"content", o.result}});
+      }
+      if (config_.fire_and_forget || !perception_called) break;
+    }
+    m.text = last_text;
+    history_.push_back(view);
+    history_.push_back({{"role", "assistant"}, {"content", last_text.empty() ? std::string("(tool calls)") : last_text}});
+    while (history_.size() > static_cast<std::size_t>(2 * config_.history)) history_.pop_front();
+    reply.modulation = std::move(m);
+    reply.measured_latency_s = latency;
+    return reply;
+  }
+
+ private:
+  VlmConfig config_;
+  Transport transport_;
+  ToolDispatcher dispatcher_;
+  std::string system_prompt_;
+  std::deque<Json> history_;
+};
+
+// ------------------------------------------------------------------------------------------
+
+struct VlmModulator::Impl {
+  VlmConfig config;
+  std::unique_ptr<Exchange> exchange;
+  Rng rng;
+  std::mutex mu;
+  std::condition_variable cv;
+  std::optional<Observation> queued;    // the newest request not yet started
+  std::optional<ModulationReply> ready;
+  bool busy = false, stop = false;
+  std::uint64_t requested = 0, started_gen = 0;
+  std::thread worker;
+  std::string host, path_prefix;
+
+  explicit Impl(VlmConfig c) : config(std::move(c)), rng(config.seed) {
+    validateVlmConfig(config);
+    const auto scheme_end = config.endpoint.find("://") + 3;
+    const auto path_start = config.endpoint.find('/', scheme_end);
+    host = config.endpoint.substr(0, path_start);
+    path_prefix = path_start == std::string::npos ? "" : config.endpoint.substr(path_start);
+    while (!path_prefix.empty() && path_prefix.back() == '/') path_prefix.pop_back();
+    exchange = std::make_unique<Exchange>(config, [this](const std::string& body) { return post(body); });
+    worker = std::thread([this] { loop(); });
+  }
+  ~Impl() {
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      stop = true;
+    }
+    cv.notify_all();
+    worker.join();
+  }
+
+  HttpResult post(const std::string& body) {
+    HttpResult r;
+    httplib::Client cli(host);
+    const auto secs = static_cast<time_t>(config.timeout_s);
+    const auto usecs = static_cast<time_t>((config.timeout_s - static_cast<double>(secs)) * 1e6);
+    cli.set_connection_timeout(secs, usecs);
+    cli.set_read_timeout(secs, usecs);
+    cli.set_write_timeout(secs, usecs);
+    httplib::Headers headers;
+    if (!config.api_key_env.empty())
+      if (const char* key = std::getenv(config.api_key_env.c_str())) headers.emplace("Authorization", std::string("Bearer ") + key);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto res = cli.Post(path_prefix + "/chat/completions", headers, body, "application/json");
+    r.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!res) {
+      r.error = "cannot reach " + host + path_prefix + "/chat/completions: " + httplib::to_string(res.error());
+    } else {
+      r.status = res->status;
+      r.body = res->body;
+      if (res->has_header("Retry-After")) {
+        try {
+          r.retry_after_s = std::stod(res->get_header_value("Retry-After"));
+        } catch (const std::exception&) {
+          // an HTTP date or garbage: fall back to the jittered backoff
+        }
+      }
+    }
+    if (!config.record_file.empty()) record(body, r);
+    return r;
+  }
+
+  void record(const std::string& request_body, const HttpResult& r) {
+    // The request is recorded as a digest: the body carries no secret (the key travels in a
+    // header only), but images are large.
+    Json line{{"request_digest", std::to_string(hashString(request_body))}, {"model", config.model}, {"status", r.status},
+              {"latency_s", r.latency_s}, {"response", r.body}, {"error", r.error}};
+    if (r.retry_after_s) line["retry_after_s"] = *r.retry_after_s;
+    std::ofstream(config.record_file, std::ios::app) << line.dump() << "\n";
+  }
+
+  void loop() {
+    std::unique_lock<std::mutex> lock(mu);
+    for (;;) {
+      cv.wait(lock, [&] { return stop || queued.has_value(); });
+      if (stop) return;
+      Observation obs = std::move(*queued);
+      queued.reset();
+      const std::uint64_t gen = requested;
+      busy = true;
+      lock.unlock();
+      ModulationReply reply = exchange->run(obs, rng);
+      lock.lock();
+      busy = false;
+      if (gen == requested) ready = std::move(reply);  // a reply older than a newer request is dropped
+      cv.notify_all();
+    }
+  }
+};
+
+VlmModulator::VlmModulator(VlmConfig config) : impl_(std::make_unique<Impl>(std::move(config))) {}
+VlmModulator::~VlmModulator() = default;
+
+void VlmModulator::request(const Observation& obs) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->queued = obs;
+  ++impl_->requested;
+  impl_->ready.reset();
+  impl_->cv.notify_all();
+}
+
+std::optional<ModulationReply> VlmModulator::poll() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  return std::exchange(impl_->ready, std::nullopt);
+}
+
+std::optional<ModulationReply> VlmModulator::wait() {
+  std::unique_lock<std::mutex> lock(impl_->mu);
+  impl_->cv.wait(lock, [&] { return impl_->ready.has_value() || (!impl_->busy && !impl_->queued); });
+  return std::exchange(impl_->ready, std::nullopt);
+}
+
+// ------------------------------------------------------------------------------------------
+
+struct ReplayModulator::Impl {
+  std::vector<Json> lines;
+  std::size_t next = 0;
+  std::unique_ptr<Exchange> exchange;
+  Rng rng{0};
+  std::optional<ModulationReply> ready;
+};
+
+ReplayModulator::ReplayModulator(const std::string& record_file, const VlmConfig& config) : impl_(std::make_unique<Impl>()) {
+  std::ifstream in(record_file);
+  if (!in) throw std::runtime_error("cannot read the recording '" + record_file + "'");
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    try {
+      impl_->lines.push_back(Json::parse(line));
+    } catch (const Json::parse_error& e) {
+      throw std::runtime_error(record_file + ":" + std::to_string(n) + ": not a JSON line (" + e.what() + ")");
+    }
+  }
+  VlmConfig c = config;
+  c.retry_base_s = 0.0;  // a replay never waits
+  impl_->exchange = std::make_unique<Exchange>(c, [this](const std::string&) {
+    HttpResult r;
+    if (impl_->next >= impl_->lines.size()) {
+      r.error = "the recording has no more exchanges";
+      return r;
+    }
+    const Json& l = impl_->lines[impl_->next++];
+    r.status = l.value("status", 0);
+    r.body = l.value("response", "");
+    r.error = l.value("error", "");
+    r.latency_s = l.value("latency_s", 0.0);
+    if (l.contains("retry_after_s")) r.retry_after_s = 0.0;
+    return r;
+  });
+}
+ReplayModulator::~ReplayModulator() = default;
+
+void ReplayModulator::request(const Observation& obs) { impl_->ready = impl_->exchange->run(obs, impl_->rng); }
+std::optional<ModulationReply> ReplayModulator::poll() { return std::exchange(impl_->ready, std::nullopt); }
+
+}  // namespace lisn

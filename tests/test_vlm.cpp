@@ -1,0 +1,316 @@
+// SPDX-License-Identifier: Apache-2.0
+// The VLM modulator against an in-process fake OpenAI-compatible server (cpp-httplib): the
+// requests it sends, tool calls that change the robot's motion, a perception round, every
+// fault, record and replay, and that the API key is written nowhere.
+#include "lisn/modulation/vlm.hpp"
+#include "lisn/sim/episode.hpp"
+#include "lisn/sim/image.hpp"
+#include "lisn/sim/task_loader.hpp"
+
+#include <catch2/catch.hpp>
+#include <httplib.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+using Catch::Matchers::Contains;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kKeyEnv = "LISN_TEST_FAKE_KEY";
+constexpr const char* kKey = "sk-test-0123456789-secret";
+
+json toolCallReply(const std::string& name, const json& args, const std::string& id = "call_1") {
+  return {{"id", "chatcmpl-1"}, {"object", "chat.completion"},
+          {"choices", {{{"index", 0}, {"finish_reason", "tool_calls"},
+                        {"message", {{"role", "assistant"}, {"content", nullptr},
+                                     {"tool_calls", {{{"id", id}, {"type", "function"},
+                                                      {"function", {{"name", name}, {"arguments", args.dump()}}}}}}}}}}}};
+}
+
+json textReply(const std::string& text) {
+  return {{"choices", {{{"index", 0}, {"finish_reason", "stop"}, {"message", {{"role", "assistant"}, {"content", text}}}}}}};
+}
+
+// A fake server answering scripted replies in order, recording what it was asked.
+class FakeServer {
+ public:
+  struct Reply {
+    int status = 200;
+    std::string body;
+    std::optional<std::string> retry_after;
+    int delay_ms = 0;
+  };
+  FakeServer() {
+    server_.Post("/v1/chat/completions", [this](const httplib::Request& req, httplib::Response& res) {
+      Reply r;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        requests_.push_back(req.body);
+        auth_.push_back(req.get_header_value("Authorization"));
+        if (!script_.empty()) {
+          r = script_.front();
+          script_.erase(script_.begin());
+        } else {
+          r.body = textReply("nothing to add").dump();
+        }
+      }
+      if (r.delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(r.delay_ms));
+      res.status = r.status;
+      if (r.retry_after) res.set_header("Retry-After", *r.retry_after);
+      res.set_content(r.body, "application/json");
+    });
+    port_ = server_.bind_to_any_port("127.0.0.1");
+    thread_ = std::thread([this] { server_.listen_after_bind(); });
+    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ~FakeServer() {
+    server_.stop();
+    thread_.join();
+  }
+  void script(std::vector<Reply> replies) {
+    std::lock_guard<std::mutex> lock(mu_);
+    script_ = std::move(replies);
+  }
+  std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+  std::vector<std::string> requests() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return requests_;
+  }
+  std::vector<std::string> auth() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return auth_;
+  }
+
+ private:
+  httplib::Server server_;
+  int port_ = 0;
+  std::thread thread_;
+  std::mutex mu_;
+  std::vector<Reply> script_;
+  std::vector<std::string> requests_, auth_;
+};
+
+lisn::VlmConfig config(const FakeServer& s) {
+  setenv(kKeyEnv, kKey, 1);
+  lisn::VlmConfig c;
+  c.endpoint = s.endpoint();
+  c.model = "fake-4o";
+  c.api_key_env = kKeyEnv;
+  c.timeout_s = 2.0;
+  c.retries = 2;
+  c.retry_base_s = 0.01;
+  return c;
+}
+
+lisn::Observation observation() {
+  static const lisn::ControllerParams params;
+  lisn::Observation o;
+  o.instruction = "Navigate to the reception desk.";
+  o.params = &params;
+  return o;
+}
+
+lisn::ModulationReply ask(lisn::VlmModulator& m, const lisn::Observation& o) {
+  m.request(o);
+  auto r = m.wait();
+  REQUIRE(r);
+  return *r;
+}
+
+}  // namespace
+
+TEST_CASE("the request: model, roles in order, the view as a JPEG of the configured size, tools, the key", "[vlm]") {
+  FakeServer server;
+  server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.5}}).dump()}});
+  lisn::VlmModulator vlm(config(server));
+  auto obs = observation();
+  lisn::sim::Image img(320, 240, {10, 200, 30});
+  auto view = std::make_shared<lisn::ViewImage>();
+  view->width = 320;
+  view->height = 240;
+  view->jpeg = lisn::sim::encodeJpeg(img, 80);
+  obs.view = view;
+  const auto reply = ask(vlm, obs);
+  CHECK(reply.modulation.params == std::vector<std::pair<std::string, double>>{{"max_lin_vel", 0.5}});
+  REQUIRE(reply.measured_latency_s);
+
+  const auto reqs = server.requests();
+  REQUIRE(reqs.size() >= 1);
+  const json r = json::parse(reqs[0]);
+  CHECK(r["model"] == "fake-4o");
+  CHECK(r["max_tokens"] == 1000);
+  REQUIRE(r["messages"].size() == 3);
+  CHECK(r["messages"][0]["role"] == "system");
+  CHECK_THAT(r["messages"][0]["content"].get<std::string>(), Contains("update_sfm_param"));  // our prompt
+  CHECK(r["messages"][1]["role"] == "user");
+  CHECK(r["messages"][1]["content"] == "Navigate to the reception desk.");  // the instruction first
+  const json& parts = r["messages"][2]["content"];
+  CHECK(parts[1]["type"] == "image_url");
+  const std::string url = parts[1]["image_url"]["url"];
+  REQUIRE(url.rfind("data:image/jpeg;base64,", 0) == 0);
+  CHECK(url.substr(23) == lisn::sim::base64(view->jpeg));
+  const lisn::sim::Image decoded = lisn::sim::decodeImage(view->jpeg);
+  CHECK(decoded.width == 320);
+  CHECK(decoded.height == 240);
+  CHECK(r["tools"].size() == 5);
+  for (const auto& t : r["tools"]) CHECK(t["function"]["parameters"]["type"] == "object");
+  CHECK(server.auth()[0] == std::string("Bearer ") + kKey);
+}
+
+TEST_CASE("a perception call gets a second round with the tool result", "[vlm]") {
+  FakeServer server;
+  server.script({{200, toolCallReply("point_goal", {{"target", "the reception desk"}}, "call_A").dump()},
+                 {200, textReply("Heading to the desk.").dump()}});
+  lisn::VlmModulator vlm(config(server));
+  // A perception that always finds the desk.
+  struct Eyes final : lisn::PerceptionTools {
+    std::vector<lisn::PerceivedInstance> segment(std::span<const std::string>) override { return {}; }
+    lisn::PerceivedPoints point(std::string_view) override {
+      lisn::PerceivedPoints p;
+      p.target = "reception desk";
+      p.name = "reception_desk";
+      p.world_points = {lisn::Vec2(-13.7, 0.0)};
+      p.image_points = {lisn::Vec2(0.5, 0.6)};
+      return p;
+    }
+  } eyes;
+  auto obs = observation();
+  obs.perception = &eyes;
+  const auto reply = ask(vlm, obs);
+  REQUIRE(reply.modulation.goal);
+  CHECK(reply.modulation.goal->x() == -13.7);
+  CHECK(reply.modulation.text == "Heading to the desk.");
+  const auto reqs = server.requests();
+  REQUIRE(reqs.size() == 2);
+  const json second = json::parse(reqs[1]);
+  const json& msgs = second["messages"];
+  CHECK(msgs[msgs.size() - 2]["role"] == "assistant");
+  CHECK(msgs[msgs.size() - 2]["content"].is_null());
+  CHECK(msgs[msgs.size() - 2]["tool_calls"][0]["id"] == "call_A");
+  CHECK(msgs.back()["role"] == "tool");
+  CHECK(msgs.back()["tool_call_id"] == "call_A");
+  CHECK_THAT(msgs.back()["content"].get<std::string>(), Contains("goal set to (-13.7, 0)"));
+
+  SECTION("fire and forget: one round only") {
+    FakeServer s2;
+    s2.script({{200, toolCallReply("point_goal", {{"target", "desk"}}).dump()}});
+    auto c = config(s2);
+    c.fire_and_forget = true;
+    lisn::VlmModulator once(c);
+    ask(once, obs);
+    CHECK(s2.requests().size() == 1);
+  }
+}
+
+TEST_CASE("faults become notes on an empty modulation, never a crash or a hang", "[vlm]") {
+  FakeServer server;
+  const std::string ok = toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.7}}).dump();
+  struct Case {
+    const char* name;
+    std::vector<FakeServer::Reply> script;
+    const char* note;      // empty: the call succeeds in the end
+    std::size_t requests;  // HTTP calls the client made
+  };
+  const json quota{{"error", {{"message", "You exceeded your current quota"}, {"type", "insufficient_quota"}, {"code", "insufficient_quota"}}}};
+  const std::vector<Case> cases{
+      {"500 then success", {{500, "{}"}, {200, ok}}, "", 2},
+      {"503 until the retries run out", {{503, "{}"}, {503, "{}"}, {503, "{}"}}, "HTTP 503", 3},
+      {"429 with Retry-After, then success", {{429, R"({"error": {"message": "slow down"}})", "0"}, {200, ok}}, "", 2},
+      {"429 without Retry-After, then success", {{429, R"({"error": {"message": "slow down"}})"}, {200, ok}}, "", 2},
+      {"429 insufficient quota: not retried", {{429, quota.dump()}}, "insufficient quota: not retried", 1},
+      {"malformed JSON", {{200, "{not json"}}, "not valid JSON", 1},
+      {"truncated JSON", {{200, ok.substr(0, ok.size() / 2)}}, "not valid JSON", 1},
+      {"HTTP 200 with an error body", {{200, R"({"error": {"message": "model overloaded", "code": 503}})"}}, "model overloaded", 1},
+      {"vLLM's top-level error", {{400, R"({"object": "error", "message": "tools need --enable-auto-tool-choice"})"}},
+       "tools need --enable-auto-tool-choice", 1},
+      {"no choices", {{200, R"({"choices": []})"}}, "no choices", 1},
+      {"empty content", {{200, textReply("").dump()}}, "the reply is empty", 1},
+      {"a timeout", {{200, ok, std::nullopt, 2500}}, "cannot reach", 1},
+  };
+  for (const Case& c : cases) {
+    INFO(c.name);
+    server.script(c.script);
+    const std::size_t before = server.requests().size();
+    auto cfg = config(server);
+    cfg.retries = 2;
+    cfg.timeout_s = 1.0;
+    lisn::VlmModulator vlm(cfg);
+    const auto reply = ask(vlm, observation());
+    if (std::string(c.note).empty()) {
+      CHECK(reply.modulation.params.size() == 1);
+      CHECK(reply.modulation.notes.empty());
+    } else {
+      CHECK(reply.modulation.params.empty());
+      REQUIRE(reply.modulation.notes.size() == 1);
+      CHECK_THAT(reply.modulation.notes[0], Contains(c.note));
+      CHECK_THAT(reply.modulation.notes[0], !Contains(kKey));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(c.requests == 1 && std::string(c.name) == "a timeout" ? 1700 : 0));
+    CHECK(server.requests().size() - before >= c.requests);
+  }
+
+  SECTION("connection refused") {
+    lisn::VlmConfig cfg = config(server);
+    cfg.endpoint = "http://127.0.0.1:1/v1";  // nothing listens on port 1
+    cfg.retries = 0;
+    lisn::VlmModulator vlm(cfg);
+    const auto reply = ask(vlm, observation());
+    REQUIRE(reply.modulation.notes.size() == 1);
+    CHECK_THAT(reply.modulation.notes[0], Contains("cannot reach http://127.0.0.1:1/v1/chat/completions"));
+  }
+  SECTION("configuration errors name the field") {
+    lisn::VlmConfig cfg = config(server);
+    cfg.endpoint = "ftp://x";
+    CHECK_THROWS_WITH(lisn::VlmModulator(cfg), Contains("--endpoint must be an http:// or https:// URL"));
+    cfg = config(server);
+    cfg.api_key_env = "LISN_NO_SUCH_VARIABLE_SET";
+    CHECK_THROWS_WITH(lisn::VlmModulator(cfg), Contains("LISN_NO_SUCH_VARIABLE_SET (--api-key-env) is not set"));
+  }
+}
+
+TEST_CASE("tool calls change the robot's motion; record, replay byte-identically; the key is nowhere", "[vlm][determinism]") {
+  FakeServer server;
+  server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});
+  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_vlm";
+  std::filesystem::create_directories(dir);
+  const auto record = dir / "exchanges.jsonl";
+  std::filesystem::remove(record);
+  auto cfg = config(server);
+  cfg.record_file = record.string();
+  const auto task = lisn::sim::findTask("reception_desk");
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.max_time_s = 12.0;
+  ecfg.latency.seconds = 1.0;
+  ecfg.use_scenario_goal = true;
+  ecfg.encode_view = true;
+  std::string live;
+  {
+    lisn::VlmModulator vlm(cfg);
+    const auto r = lisn::sim::runEpisode(task, 0, 0, 0, &vlm, ecfg);
+    live = lisn::sim::episodeJson(r);
+    REQUIRE_FALSE(r.modulations.empty());
+    CHECK(r.modulations[0].summary == "max_lin_vel=0.4");
+    double after = 0.0;
+    for (std::size_t i = 0; i < r.record.t.size(); ++i)
+      if (r.record.t[i] >= 2.0) after = std::max(after, r.record.linear_velocity[i]);
+    CHECK(after <= 0.4 + 1e-3);  // the model's value reached the robot's motion
+    CHECK(after > 0.2);
+  }
+  lisn::ReplayModulator replay(record.string());
+  const std::string replayed = lisn::sim::episodeJson(lisn::sim::runEpisode(task, 0, 0, 0, &replay, ecfg));
+  CHECK(replayed == live);
+  std::ifstream in(record);
+  std::stringstream all;
+  all << in.rdbuf();
+  CHECK(all.str().find(kKey) == std::string::npos);
+  CHECK(live.find(kKey) == std::string::npos);
+  CHECK(all.str().find("latency_s") != std::string::npos);
+}
