@@ -4,6 +4,7 @@
 #include <lisn/core/metrics.hpp>
 #include <lisn/modulation/baselines.hpp>
 #include <lisn/modulation/rules.hpp>
+#include <lisn/modulation/vlm.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
 
@@ -34,7 +35,6 @@ namespace fs = std::filesystem;
 
 constexpr const char* kVersion = "0.1.0";
 const std::vector<std::string> kMethods{"modulator", "vlm_nav", "vlm_social_nav", "sfm"};
-const std::vector<std::string> kBackends{"rules"};
 
 std::atomic<bool> g_interrupted{false};
 extern "C" void onSigint(int) { g_interrupted = true; }
@@ -54,6 +54,9 @@ struct Options {
   std::optional<std::string> out;
   std::map<std::string, double> latency;  // method → seconds
   std::optional<double> max_time;
+  VlmConfig vlm;                          // --backend vlm
+  std::optional<std::string> record, replay;
+  bool measured_latency = false;          // --latency modulator=model
 };
 
 const char* kHelp = R"(lisn_bench — run LISN-Bench on the deterministic simulator
@@ -68,18 +71,31 @@ options:
                     forklift_careful), a task file, or all              e.g. --task follow_doctor
   --method M        modulator | vlm_nav | vlm_social_nav | sfm | all (default modulator)
                                                                         e.g. --method all
-  --backend B       the slow loop's backend: rules (offline, deterministic; default)
-                    (vlm and replay are not available in this build: see docs/modulators.md)
+  --backend B       the slow loop's backend: rules (offline, deterministic; default), vlm (an
+                    OpenAI-compatible endpoint), replay (a --record of a vlm run, offline)
+  --endpoint URL    the vlm backend's base URL          e.g. --endpoint http://127.0.0.1:8000/v1
+  --model M         the model name                      e.g. --model gpt-4o
+  --api-key-env VAR the environment variable with the API key (never printed or recorded)
+                                                        e.g. --api-key-env OPENAI_API_KEY
+  --record FILE     append every vlm exchange to FILE (JSON Lines; needs --jobs 1)
+  --replay FILE     serve a recording back (with --backend replay; needs --jobs 1)
+  --protocol P      auto | tools | json (JSON in the reply text, for servers without tools)
+  --fire-and-forget LISN's single round: perception results are not sent back
+  --timeout S       per HTTP call, seconds (default 60)
+  --clock C         lockstep (default: the sim waits for each reply and applies it at
+                    request time + latency); realtime is not implemented yet
   --scenario K      only scenario K (1-based, in file order)            e.g. --scenario 2
   --repeats N       repeats per scenario (default: the task's)          e.g. --repeats 2
   --seed S          base seed (default 0)                               e.g. --seed 7
   --jobs J          episodes in parallel (default: the number of cores) e.g. --jobs 2
   --shard i/n       run only the i-th of n interleaved parts (1-based)  e.g. --shard 1/4
   --out DIR         write results.json, summary.csv, timing.json, trajectories/, plots/
-  --latency M=S     the slow loop's latency for method M, seconds (defaults: the paper's
-                    Table III: modulator 7.09, vlm_nav 9.07, vlm_social_nav 1.75)
+  --latency M=S     the slow loop's latency for method M, seconds, or "model" for the measured
+                    latency of real calls (defaults: the paper's Table III: modulator 7.09,
+                    vlm_nav 9.07, vlm_social_nav 1.75)
                                                                         e.g. --latency modulator=3
-  --max-time S      cut every episode at S simulated seconds (quick looks)
+  --max-time S      cut every episode at S simulated seconds (quick looks: success is judged
+                    on the cut episode)
   --list            the tasks, methods and backends
   --help            this text
 
@@ -128,9 +144,25 @@ Options parseArgs(const std::vector<std::string>& args) {
       else o.methods = {v};
     } else if (a == "--backend") {
       o.backend = value();
-      if (o.backend == "vlm" || o.backend == "replay")
-        throw UsageError("the '" + o.backend + "' backend is not available in this build yet; use --backend rules");
-      if (o.backend != "rules") throw UsageError("unknown backend '" + o.backend + "' (backends: rules)");
+      if (o.backend != "rules" && o.backend != "vlm" && o.backend != "replay")
+        throw UsageError("unknown backend '" + o.backend + "' (backends: rules, vlm, replay)");
+    } else if (a == "--endpoint") o.vlm.endpoint = value();
+    else if (a == "--model") o.vlm.model = value();
+    else if (a == "--api-key-env") o.vlm.api_key_env = value();
+    else if (a == "--record") o.record = value();
+    else if (a == "--replay") o.replay = value();
+    else if (a == "--fire-and-forget") o.vlm.fire_and_forget = true;
+    else if (a == "--protocol") {
+      const std::string v = value();
+      if (v == "auto") o.vlm.protocol = VlmConfig::Protocol::kAuto;
+      else if (v == "tools") o.vlm.protocol = VlmConfig::Protocol::kTools;
+      else if (v == "json") o.vlm.protocol = VlmConfig::Protocol::kJsonText;
+      else throw UsageError("--protocol expects auto, tools or json, got '" + v + "'");
+    } else if (a == "--timeout") o.vlm.timeout_s = parseDouble(a, value(), 0.1, 3600.0);
+    else if (a == "--clock") {
+      const std::string v = value();
+      if (v == "realtime") throw UsageError("--clock realtime is not implemented yet; the lockstep clock is used (see docs/benchmark.md)");
+      if (v != "lockstep") throw UsageError("--clock expects lockstep or realtime, got '" + v + "'");
     } else if (a == "--scenario") o.scenario = parseInt(a, value(), 1, 1000);
     else if (a == "--repeats") o.repeats = parseInt(a, value(), 1, 1000);
     else if (a == "--seed") o.seed = static_cast<std::uint64_t>(parseInt(a, value(), 0, 2147483647));
@@ -149,11 +181,28 @@ Options parseArgs(const std::vector<std::string>& args) {
       const std::string m = v.substr(0, eq);
       if (std::find(kMethods.begin(), kMethods.end(), m) == kMethods.end() || m == "sfm")
         throw UsageError("--latency: '" + m + "' is not a method with a slow loop (modulator, vlm_nav, vlm_social_nav)");
-      o.latency[m] = parseDouble("--latency", v.substr(eq + 1), 0.0, 600.0);
+      if (v.substr(eq + 1) == "model") o.measured_latency = true;  // the measured wall latency of real calls
+      else o.latency[m] = parseDouble("--latency", v.substr(eq + 1), 0.0, 600.0);
     } else if (a == "--max-time") o.max_time = parseDouble(a, value(), 0.1, 3600.0);
     else throw UsageError("unknown argument '" + a + "' (see --help)");
   }
   if (o.tasks.empty()) throw UsageError("--task is required, e.g. --task follow_doctor (see --help)");
+  if (o.backend != "rules") {
+    for (const std::string& m : o.methods)
+      if (m == "vlm_nav" || m == "vlm_social_nav")
+        throw UsageError("the " + o.backend + " backend drives the modulator method only in this build; the baselines run with --backend rules");
+    if (o.backend == "vlm") {
+      try {
+        validateVlmConfig(o.vlm);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+      }
+      if (o.jobs > 1 && o.record) throw UsageError("--record needs --jobs 1 (one recording, in episode order)");
+    }
+    if (o.backend == "replay" && !o.replay) throw UsageError("--backend replay needs --replay FILE (a --record of a vlm run)");
+    if (o.backend == "replay" && o.jobs > 1) throw UsageError("--backend replay needs --jobs 1 (exchanges are served in order)");
+  }
+  if (o.record) o.vlm.record_file = *o.record;
   return o;
 }
 
@@ -179,7 +228,25 @@ EpisodeResult runJob(const Job& j, const Options& o) {
   EpisodeConfig cfg;
   cfg.max_time_s = o.max_time;
   std::unique_ptr<Modulator> modulator;
-  if (j.method == "modulator") modulator = std::make_unique<RuleBasedModulator>();
+  if (j.method == "modulator" && o.backend == "vlm") {
+    modulator = std::make_unique<VlmModulator>(o.vlm);
+    cfg.encode_view = true;
+    cfg.latency.use_measured = o.measured_latency;
+  } else if (j.method == "modulator" && o.backend == "replay") {
+    static std::unique_ptr<ReplayModulator> replay;  // one recording across the episodes, in order
+    if (!replay) replay = std::make_unique<ReplayModulator>(*o.replay, o.vlm);
+    struct Borrowed final : Modulator {
+      Modulator& inner;
+      explicit Borrowed(Modulator& m) : inner(m) {}
+      std::string name() const override { return inner.name(); }
+      void request(const Observation& obs) override { inner.request(obs); }
+      std::optional<ModulationReply> poll() override { return inner.poll(); }
+      std::optional<ModulationReply> wait() override { return inner.wait(); }
+    };
+    modulator = std::make_unique<Borrowed>(*replay);
+    cfg.encode_view = true;
+    cfg.latency.use_measured = o.measured_latency;
+  } else if (j.method == "modulator") modulator = std::make_unique<RuleBasedModulator>();
   else if (j.method == "vlm_nav") {
     modulator = std::make_unique<VlmNavRules>();
     cfg.fast_loop = FastLoop::kWaypointTracker;
