@@ -314,3 +314,23 @@ TEST_CASE("tool calls change the robot's motion; record, replay byte-identically
   CHECK(live.find(kKey) == std::string::npos);
   CHECK(all.str().find("latency_s") != std::string::npos);
 }
+
+TEST_CASE("realtime clock: the fast loop keeps driving while the model thinks", "[vlm]") {
+  FakeServer server;
+  server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.3}}).dump(), std::nullopt, 600}});
+  lisn::VlmModulator vlm(config(server));
+  const auto task = lisn::sim::findTask("reception_desk");
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.clock = lisn::sim::Clock::kRealtime;
+  ecfg.max_time_s = 2.0;
+  ecfg.use_scenario_goal = true;
+  const auto r = lisn::sim::runEpisode(task, 0, 0, 0, &vlm, ecfg);
+  REQUIRE_FALSE(r.modulations.empty());
+  // The reply took ≥ 0.6 s of wall time, and the sim ran at wall speed meanwhile.
+  CHECK(r.modulations[0].applied_at_s - r.modulations[0].requested_at_s >= 0.55);
+  CHECK(r.timing.wall_s >= 1.9);
+  // Meanwhile it moved on the previous (default) parameters: here it turns toward its path.
+  std::size_t k = 0;
+  while (k + 1 < r.record.t.size() && r.record.t[k + 1] < r.modulations[0].applied_at_s) ++k;
+  CHECK(std::abs(lisn::wrapAngle(r.record.robot[k].yaw - r.record.robot[0].yaw)) > 0.3);
+}

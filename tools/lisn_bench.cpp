@@ -57,6 +57,7 @@ struct Options {
   VlmConfig vlm;                          // --backend vlm
   std::optional<std::string> record, replay;
   bool measured_latency = false;          // --latency modulator=model
+  bool realtime = false;                  // --clock realtime
 };
 
 const char* kHelp = R"(lisn_bench — run LISN-Bench on the deterministic simulator
@@ -83,7 +84,8 @@ options:
   --fire-and-forget LISN's single round: perception results are not sent back
   --timeout S       per HTTP call, seconds (default 60)
   --clock C         lockstep (default: the sim waits for each reply and applies it at
-                    request time + latency); realtime is not implemented yet
+                    request time + latency, reproducible) or realtime (the sim runs at wall
+                    speed and a reply lands when it arrives; not reproducible)
   --scenario K      only scenario K (1-based, in file order)            e.g. --scenario 2
   --repeats N       repeats per scenario (default: the task's)          e.g. --repeats 2
   --seed S          base seed (default 0)                               e.g. --seed 7
@@ -161,8 +163,8 @@ Options parseArgs(const std::vector<std::string>& args) {
     } else if (a == "--timeout") o.vlm.timeout_s = parseDouble(a, value(), 0.1, 3600.0);
     else if (a == "--clock") {
       const std::string v = value();
-      if (v == "realtime") throw UsageError("--clock realtime is not implemented yet; the lockstep clock is used (see docs/benchmark.md)");
-      if (v != "lockstep") throw UsageError("--clock expects lockstep or realtime, got '" + v + "'");
+      if (v != "lockstep" && v != "realtime") throw UsageError("--clock expects lockstep or realtime, got '" + v + "'");
+      o.realtime = v == "realtime";
     } else if (a == "--scenario") o.scenario = parseInt(a, value(), 1, 1000);
     else if (a == "--repeats") o.repeats = parseInt(a, value(), 1, 1000);
     else if (a == "--seed") o.seed = static_cast<std::uint64_t>(parseInt(a, value(), 0, 2147483647));
@@ -227,6 +229,7 @@ struct Done {
 EpisodeResult runJob(const Job& j, const Options& o) {
   EpisodeConfig cfg;
   cfg.max_time_s = o.max_time;
+  if (o.realtime) cfg.clock = Clock::kRealtime;
   std::unique_ptr<Modulator> modulator;
   if (j.method == "modulator" && o.backend == "vlm") {
     modulator = std::make_unique<VlmModulator>(o.vlm);

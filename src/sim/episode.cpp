@@ -14,6 +14,7 @@
 #include <span>
 #include <memory>
 #include <sstream>
+#include <thread>
 #include <stdexcept>
 
 #include "lisn/core/random.hpp"
@@ -241,6 +242,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   };
 
   LidarScan scan;
+  bool realtime_outstanding = false;              // realtime clock: a request is out
   bool waypoint_done = false;                     // VLM-Nav: the tracker reached its waypoint
   std::optional<std::pair<double, double>> hint;  // VLM-Social-Nav: the latest suggestion
   double hint_at = -1e9, hold_until = -1e9;
@@ -378,7 +380,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     bool ask = false;
     if (modulator) {
       switch (config.fast_loop) {
-        case FastLoop::kSocialForce: ask = step % modulation_every == 0; break;
+        case FastLoop::kSocialForce: ask = step % modulation_every == 0; break;  // a newer request supersedes
         case FastLoop::kWaypointTracker: ask = step == 0 || (waypoint_done && pending.empty() && step % control_every == 0); break;
         case FastLoop::kCandidateScorer:
           ask = step == 0 || (pending.empty() && step % (3 * control_every) == 0 && !tracked.empty());
@@ -406,8 +408,11 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
                                                                 world.dynamicObjects());
       obs.perception = request_tools.get();
       modulator->request(obs);
-      // Lockstep: the sim waits for the reply, then schedules it at T + latency.
-      if (auto reply = modulator->wait()) {
+      // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
+      // the request runs on while the sim goes on at wall speed (polled below).
+      if (config.clock == Clock::kRealtime) {
+        realtime_outstanding = true;
+      } else if (auto reply = modulator->wait()) {
         const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
                                                                                            : config.latency.seconds;
         pending.emplace_back(reply->requested_at_s + latency, std::move(*reply));
@@ -420,6 +425,12 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     }
 
     if (step % control_every == 0) {
+      if (config.clock == Clock::kRealtime && realtime_outstanding) {
+        if (auto reply = modulator->poll()) {  // it lands when it lands
+          realtime_outstanding = false;
+          pending.emplace_back(t, std::move(*reply));
+        }
+      }
       while (!pending.empty() && pending.front().first <= t + 1e-9) {
         apply(pending.front().second, t);
         pending.pop_front();
@@ -509,6 +520,11 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     }
     if (step >= max_steps) break;
     world.step();
+    if (config.clock == Clock::kRealtime) {  // pace the sim to the wall clock
+      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(static_cast<double>(step + 1) * physics_dt));
+      std::this_thread::sleep_until(due);
+    }
   }
 
   result.sim_time_s = result.record.t.empty() ? 0.0 : result.record.t.back();

@@ -30,6 +30,12 @@ struct LatencyModel {
   bool use_measured = false;    ///< use the reply's measured wall latency when it has one
 };
 
+/// How sim time relates to the slow loop's wall time.
+enum class Clock : std::uint8_t {
+  kLockstep,  ///< the sim waits for each reply and applies it at request time + latency (reproducible)
+  kRealtime,  ///< the sim runs at wall speed; a reply is applied when it arrives
+};
+
 /// Which fast loop drives the robot.
 enum class FastLoop : std::uint8_t {
   kSocialForce,     ///< costmap → A* → SFM controller (the modulator, and the plain-SFM ablation)
@@ -40,6 +46,7 @@ enum class FastLoop : std::uint8_t {
 struct EpisodeConfig {
   WorldConfig world{};
   FastLoop fast_loop = FastLoop::kSocialForce;
+  Clock clock = Clock::kLockstep;
   double control_period_s = 0.1;      ///< fast loop
   double lidar_period_s = 0.1;
   double record_period_s = 0.1;
