@@ -274,8 +274,9 @@ TEST_CASE("every parameter accepted by name changes the control law", "[core][co
     in.people = ahead_static;
     return in;
   };
+  const auto six_metres = straightPath(Vec2(0, 0), Vec2(6, 0));  // named: the input only views it
   auto towardComing = [&] {
-    auto in = inputAt({Vec2(0, 0), 0.0}, straightPath(Vec2(0, 0), Vec2(6, 0)), 1.0);
+    auto in = inputAt({Vec2(0, 0), 0.0}, six_metres, 1.0);
     in.people = side_coming;
     return in;
   };

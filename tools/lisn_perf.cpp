@@ -1,0 +1,232 @@
+// SPDX-License-Identifier: Apache-2.0
+// lisn_perf: the performance figures of docs/performance.md — median and p99 over repeated
+// runs, and the machine they ran on. A benchmark, never a test.
+//
+//   lisn_perf [--quick] [--json FILE] [--bench PATH-TO-lisn_bench]
+#include <lisn/core/planner.hpp>
+#include <lisn/core/random.hpp>
+#include <lisn/core/sfm_controller.hpp>
+#include <lisn/modulation/rules.hpp>
+#include <lisn/sim/episode.hpp>
+#include <lisn/sim/task_loader.hpp>
+#include <lisn/sim/world.hpp>
+
+#include <nlohmann/json.hpp>
+#include <sys/resource.h>
+#include <sys/utsname.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using WallClock = std::chrono::steady_clock;
+using Json = nlohmann::ordered_json;
+using namespace lisn;
+using namespace lisn::sim;
+
+struct Figure {
+  std::vector<double> v;
+  void add(double x) { v.push_back(x); }
+  double q(double p) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))];
+  }
+  Json json() { return {{"median", q(0.5)}, {"p99", q(0.99)}, {"n", v.size()}}; }
+};
+
+double us(WallClock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
+
+std::string machine() {
+  utsname u{};
+  uname(&u);
+  std::string cpu = "unknown cpu";
+  std::ifstream in("/proc/cpuinfo");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("model name", 0) == 0) {
+      cpu = line.substr(line.find(':') + 2);
+      break;
+    }
+  return cpu + ", " + std::to_string(std::thread::hardware_concurrency()) + " threads, " + u.sysname + " " + u.release;
+}
+
+// 20 walkers across the hospital lobby and hallways.
+std::vector<PedestrianSpec> crowd(int n, double x0, double x1, double y0, double y1) {
+  std::vector<PedestrianSpec> out;
+  Rng rng(7);
+  for (int i = 0; i < n; ++i) {
+    PedestrianSpec p;
+    p.name = "Walker_" + std::to_string(i + 1);
+    p.type = "visitor";
+    p.start = Vec2(rng.uniform(x0, x1), rng.uniform(y0, y1));
+    p.route = {{Vec2(rng.uniform(x0, x1), rng.uniform(y0, y1)), 0.5, 0.0}, {Vec2(rng.uniform(x0, x1), rng.uniform(y0, y1)), 0.5, 0.0}};
+    out.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false;
+  std::string json_file, bench = "build/release/tools/lisn_bench";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--quick") quick = true;
+    else if (a == "--json" && i + 1 < argc) json_file = argv[++i];
+    else if (a == "--bench" && i + 1 < argc) bench = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: lisn_perf [--quick] [--json FILE] [--bench PATH]\n");
+      return 2;
+    }
+  }
+  Json out;
+  out["machine"] = machine();
+
+  // 1. The fast-loop step on the hospital map: 720-beam scan, 10 social entities, 20 people.
+  const Task hospital = findTask("follow_doctor");
+  const auto people = crowd(20, -11.5, -5.0, -5.5, 5.5);
+  World world(hospital.scene, {Vec2(-8, 0), 0.0}, people, WorldConfig{}, 1);
+  StaticGeometry geometry;
+  for (const Wall& w : hospital.scene.walls) geometry.segments.emplace_back(w.a, w.b);
+  for (const SceneObject& o : hospital.scene.objects) geometry.polygons.push_back(o.polygon);
+  LayeredCostmap costmap(GridGeometry::covering(hospital.scene.bounds_min, hospital.scene.bounds_max, 0.1), geometry);
+  for (int k = 1; k <= 10; ++k) costmap.social().setEntity({.id = k, .position = world.pedestrians()[static_cast<std::size_t>(k - 1)].position});
+  GlobalPlanner planner;
+  SfmController controller;
+  controller.reserve(32, 1024);
+  LidarScan scan;
+  std::vector<TrackedPerson> tracked;
+  Figure step, s_scan, s_social, s_update, s_control, replan;
+  const Vec2 goal(-15, -5);
+  const int steps = quick ? 300 : 1500;
+  for (int i = 0; i < steps; ++i) {
+    for (int k = 0; k < 5; ++k) world.step();  // 10 Hz
+    world.scan(scan);
+    const RobotState robot = world.robot();
+    const auto t0 = WallClock::now();
+    costmap.updateScan(scan.origin.position, scan.points, 30.0);
+    const auto t1 = WallClock::now();
+    for (int k = 1; k <= 10; ++k) costmap.social().moveEntity(k, world.pedestrians()[static_cast<std::size_t>(k - 1)].position);
+    const auto t2 = WallClock::now();
+    costmap.update();
+    const auto t3 = WallClock::now();
+    planner.update(costmap, world.time(), robot.pose.position, goal);
+    tracked.clear();
+    for (const PedestrianState& p : world.pedestrians()) tracked.push_back({p.id, p.position, p.velocity});
+    ControllerInput in;
+    in.robot = robot;
+    in.path = planner.result().path;
+    in.people = tracked;
+    in.obstacle_points = scan.points;
+    in.time_s = world.time();
+    const auto t4 = WallClock::now();
+    const ControllerCommand cmd = controller.computeCommand(in);
+    const auto t5 = WallClock::now();
+    world.setCommand(cmd.linear, cmd.angular);
+    s_scan.add(us(t1 - t0)), s_social.add(us(t2 - t1)), s_update.add(us(t3 - t2)), s_control.add(us(t5 - t4));
+    step.add(us(t1 - t0) + us(t2 - t1) + us(t3 - t2) + us(t5 - t4));
+  }
+  // 2. A* on the full hospital map, corner to corner.
+  AStarPlanner astar;
+  PlanResult plan;
+  for (int i = 0; i < (quick ? 10 : 40); ++i) {
+    const auto t0 = WallClock::now();
+    astar.plan(costmap, Vec2(-15, 11), Vec2(3.5, -5), plan);
+    replan.add(us(WallClock::now() - t0) / 1000.0);
+  }
+  out["fast_loop_us"] = step.json();
+  out["fast_loop_stages_us"] = {{"obstacle_layer_scan", s_scan.json()}, {"social_entities", s_social.json()},
+                                {"master_update", s_update.json()}, {"sfm_controller", s_control.json()}};
+  out["replan_ms"] = replan.json();
+  std::printf("machine: %s\n\n%-44s %10s %10s\n", out["machine"].get<std::string>().c_str(), "figure", "median", "p99");
+  auto row = [](const char* name, Figure& f, const char* unit) { std::printf("%-44s %8.1f %s %8.1f %s\n", name, f.q(0.5), unit, f.q(0.99), unit); };
+  row("fast-loop step (without replans)", step, "us");
+  row("  obstacle layer: 720-beam scan", s_scan, "us");
+  row("  social layer: move 10 entities", s_social, "us");
+  row("  master update", s_update, "us");
+  row("  SFM controller (20 people, 720 points)", s_control, "us");
+  row("A* replan, hospital corner to corner", replan, "ms");
+
+  // 3. Real-time factor per task (scenario 1, repeat 0, modulator with rules, one thread).
+  Json rtf = Json::object();
+  for (const char* name : kLisnTasks) {
+    const Task task = findTask(name);
+    Figure f;
+    for (int rep = 0; rep < (quick ? 1 : 3); ++rep) {
+      RuleBasedModulator rules;
+      const auto t0 = WallClock::now();
+      const auto r = runEpisode(task, 0, 0, 0, &rules);
+      f.add(r.sim_time_s / std::chrono::duration<double>(WallClock::now() - t0).count());
+    }
+    rtf[name] = f.q(0.5);
+    std::printf("%-44s %8.0f x\n", (std::string("real-time factor: ") + name).c_str(), f.q(0.5));
+  }
+  out["rtf"] = rtf;
+
+  // 4. Crowd scaling in an open 60 m × 60 m hall.
+  Scene hall;
+  hall.name = "hall";
+  hall.bounds_min = Vec2(-31, -31);
+  hall.bounds_max = Vec2(31, 31);
+  const Vec2 c[4] = {Vec2(-30, -30), Vec2(30, -30), Vec2(30, 30), Vec2(-30, 30)};
+  for (int i = 0; i < 4; ++i) hall.walls.push_back({c[i], c[(i + 1) % 4]});
+  Json crowd_rtf = Json::object(), crowd_step = Json::object();
+  for (int n : {10, 50, 200, 1000}) {
+    if (quick && n == 1000) continue;
+    World w(hall, {Vec2(0, 0), 0.0}, crowd(n, -28, 28, -28, 28), WorldConfig{}, 1);
+    Figure f;
+    const int k_steps = n >= 1000 ? 100 : 500;
+    for (int i = 0; i < k_steps; ++i) {
+      const auto t0 = WallClock::now();
+      w.step();
+      f.add(us(WallClock::now() - t0));
+    }
+    crowd_rtf[std::to_string(n)] = 0.02e6 / f.q(0.5);
+    crowd_step[std::to_string(n)] = f.json();
+    std::printf("%-44s %8.0f x  (%.0f us per 20 ms step)\n", ("crowd of " + std::to_string(n) + ": real-time factor").c_str(),
+                0.02e6 / f.q(0.5), f.q(0.5));
+  }
+  out["crowd_rtf"] = crowd_rtf;
+  out["crowd_step_us"] = crowd_step;
+
+  // 5. The full sweep, as a user runs it.
+  if (!quick) {
+    Json sweep = Json::object();
+    double peak_mb = 0.0;
+    for (int jobs : {1, 2}) {
+      const auto t0 = WallClock::now();
+      const pid_t pid = fork();
+      if (pid == 0) {
+        const std::string j = std::to_string(jobs);
+        execl(bench.c_str(), bench.c_str(), "--task", "all", "--method", "all", "--jobs", j.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+      }
+      int status = 0;
+      waitpid(pid, &status, 0);
+      const double wall = std::chrono::duration<double>(WallClock::now() - t0).count();
+      if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        std::fprintf(stderr, "lisn_perf: %s failed (give its path with --bench)\n", bench.c_str());
+        return 3;
+      }
+      rusage ru{};
+      getrusage(RUSAGE_CHILDREN, &ru);
+      peak_mb = std::max(peak_mb, static_cast<double>(ru.ru_maxrss) / 1024.0);
+      sweep["jobs" + std::to_string(jobs)] = wall;
+      std::printf("%-44s %8.1f s\n", ("full sweep, --jobs " + std::to_string(jobs)).c_str(), wall);
+    }
+    out["sweep_s"] = sweep;
+    out["sweep_peak_rss_mb"] = peak_mb;
+    std::printf("%-44s %8.1f MB\n", "full sweep, peak RSS", peak_mb);
+  }
+  if (!json_file.empty()) std::ofstream(json_file) << out.dump(2) << "\n";
+  return 0;
+}
