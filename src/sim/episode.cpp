@@ -20,6 +20,7 @@
 #include "lisn/core/random.hpp"
 #include "lisn/core/sfm_controller.hpp"
 #include "lisn/sim/image.hpp"
+#include "scene_geometry.hpp"
 
 namespace lisn::sim {
 namespace {
@@ -29,23 +30,6 @@ constexpr double kActionHoldS = 0.8;    // and its action is held
 constexpr double kDepthEStopM = 0.55;   // its depth e-stop
 
 using Json = nlohmann::ordered_json;
-
-// Distance from p to the nearest static segment (walls and object outlines).
-double staticClearance(const Scene& scene, const Vec2& p) {
-  double best = std::numeric_limits<double>::infinity();
-  auto seg = [&](const Vec2& a, const Vec2& b) {
-    const Vec2 ab = b - a;
-    const double len2 = ab.squaredNorm();
-    const double s = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (a + s * ab - p).norm());
-  };
-  for (const Wall& w : scene.walls) seg(w.a, w.b);
-  for (const SceneObject& o : scene.objects) {
-    for (std::size_t k = 0; k < o.polygon.size(); ++k) seg(o.polygon[k], o.polygon[(k + 1) % o.polygon.size()]);
-    if (containsPoint(o.polygon, p)) return 0.0;
-  }
-  return best;
-}
 
 // A point uniform in the disc of radius r around c, kept clear of static geometry by
 // `clearance`; after 20 failed draws, c itself.

@@ -3,6 +3,7 @@
 // own types: stb_image_write for PNG/JPEG, stb_truetype for text, stb_image to decode.
 #include "lisn/sim/image.hpp"
 
+#include "lisn/core/encoding.hpp"
 #include "lisn/core/polygon.hpp"
 
 #include <stb_image.h>
@@ -230,19 +231,6 @@ Image decodeImage(std::span<const std::uint8_t> bytes) {
   return img;
 }
 
-std::string base64(std::span<const std::uint8_t> bytes) {
-  static constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((bytes.size() + 2) / 3 * 4);
-  for (std::size_t i = 0; i < bytes.size(); i += 3) {
-    const std::uint32_t n = (std::uint32_t{bytes[i]} << 16) | (i + 1 < bytes.size() ? std::uint32_t{bytes[i + 1]} << 8 : 0u) |
-                            (i + 2 < bytes.size() ? std::uint32_t{bytes[i + 2]} : 0u);
-    out += kAlphabet[(n >> 18) & 63];
-    out += kAlphabet[(n >> 12) & 63];
-    out += i + 1 < bytes.size() ? kAlphabet[(n >> 6) & 63] : '=';
-    out += i + 2 < bytes.size() ? kAlphabet[n & 63] : '=';
-  }
-  return out;
-}
+std::string base64(std::span<const std::uint8_t> bytes) { return lisn::base64(bytes); }
 
 }  // namespace lisn::sim

@@ -5,6 +5,7 @@
 #include "lisn/sim/task_loader.hpp"
 
 #include "lisn/sim/image.hpp"
+#include "scene_geometry.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -193,21 +194,7 @@ PedestrianSpec readPedestrian(const Node& n) {
   return p;
 }
 
-double clearanceFromStatic(const Scene& s, const Vec2& p) {
-  double best = std::numeric_limits<double>::infinity();
-  auto seg = [&](const Vec2& a, const Vec2& b) {
-    const Vec2 ab = b - a;
-    const double len2 = ab.squaredNorm();
-    const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (a + t * ab - p).norm());
-  };
-  for (const Wall& w : s.walls) seg(w.a, w.b);
-  for (const SceneObject& o : s.objects) {
-    if (containsPoint(o.polygon, p)) return 0.0;
-    for (std::size_t k = 0; k < o.polygon.size(); ++k) seg(o.polygon[k], o.polygon[(k + 1) % o.polygon.size()]);
-  }
-  return best;
-}
+double clearanceFromStatic(const Scene& s, const Vec2& p) { return staticClearance(s, p); }
 
 bool insideBounds(const Scene& s, const Vec2& p) {
   return p.x() > s.bounds_min.x() && p.y() > s.bounds_min.y() && p.x() < s.bounds_max.x() && p.y() < s.bounds_max.y();

@@ -84,6 +84,17 @@ class DirtyBoxes {
   std::vector<CellBounds> boxes_;
 };
 
+/// master = max(master, layer) over `box` (clipped): how every grid layer joins the master.
+inline void maxGridInto(std::span<std::uint8_t> master, std::span<const std::uint8_t> layer, const GridGeometry& g,
+                        const CellBounds& box) {
+  const CellBounds b = g.clip(box);
+  for (int y = b.min_y; y <= b.max_y; ++y)
+    for (int x = b.min_x; x <= b.max_x; ++x) {
+      const std::size_t i = g.index({x, y});
+      master[i] = std::max(master[i], layer[i]);
+    }
+}
+
 /// A layer that contributes to the master by maximum. Implement it to add your own.
 class SemanticLayer {
  public:
@@ -219,12 +230,7 @@ class SocialLayer final : public SemanticLayer {
     dirty_.clear();
   }
   void maxInto(std::span<std::uint8_t> master, const GridGeometry& g, const CellBounds& box) const override {
-    const CellBounds b = g.clip(box);
-    for (int y = b.min_y; y <= b.max_y; ++y)
-      for (int x = b.min_x; x <= b.max_x; ++x) {
-        const std::size_t i = g.index({x, y});
-        master[i] = std::max(master[i], grid_[i]);
-      }
+    maxGridInto(master, grid_, g, box);
   }
 
  private:
@@ -347,12 +353,7 @@ class RegionLayer final : public SemanticLayer {
     out.add(g_.all());
   }
   void maxInto(std::span<std::uint8_t> master, const GridGeometry& g, const CellBounds& box) const override {
-    const CellBounds b = g.clip(box);
-    for (int y = b.min_y; y <= b.max_y; ++y)
-      for (int x = b.min_x; x <= b.max_x; ++x) {
-        const std::size_t i = g.index({x, y});
-        master[i] = std::max(master[i], grid_[i]);
-      }
+    maxGridInto(master, grid_, g, box);
   }
 
  private:
