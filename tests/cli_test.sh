@@ -52,7 +52,19 @@ for key in '"version"' '"episodes"' '"summary"' '"path_smoothness"' '"subject_sc
            '"path_length_m"' '"min_person_distance_m"' '"success_rate"' '"collision_rate"'; do
   check "results.json has $key" grep -q "$key" "$tmp/j1/results.json"
 done
+check "overview plot written" bash -c "grep -q 'vlm_social_nav' '$tmp/j1/plots/reception_desk_overview.svg'"
 check "results.json parses" "$bench" merge "$tmp/j1" --out "$tmp/reparsed"
+
+# Ctrl-C: stops starting episodes, reports and writes what finished, exits 3.
+"$bench" --task public_area --method all --jobs 1 --out "$tmp/int" >"$tmp/int.out" 2>/dev/null &
+bench_pid=$!
+sleep 2
+kill -INT "$bench_pid"
+wait "$bench_pid"
+int_code=$?
+check "Ctrl-C exits 3" test "$int_code" -eq 3
+check "Ctrl-C reports it was interrupted" grep -q "interrupted" "$tmp/int.out"
+check "Ctrl-C writes what finished" grep -q '"episodes"' "$tmp/int/results.json"
 
 # Byte-identity: --jobs 1 = --jobs 2; shards 1/2 + 2/2 merged = unsharded.
 "$bench" --task reception_desk --method all --repeats 1 --max-time 15 --jobs 2 --out "$tmp/j2" >/dev/null 2>&1

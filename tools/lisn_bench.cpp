@@ -453,6 +453,42 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
   return o.str();
 }
 
+// One overview SVG per task: every episode's robot path, one colour per method.
+std::string overviewSvg(const Task& task, const std::vector<const Done*>& runs) {
+  const Scene& s = task.scene;
+  const double ppm = 20.0, W = (s.bounds_max.x() - s.bounds_min.x()) * ppm, H = (s.bounds_max.y() - s.bounds_min.y()) * ppm;
+  auto X = [&](double x) { return (x - s.bounds_min.x()) * ppm; };
+  auto Y = [&](double y) { return (s.bounds_max.y() - y) * ppm; };
+  const std::map<std::string, std::string> colour{{"modulator", "#d62728"}, {"vlm_nav", "#1f77b4"}, {"vlm_social_nav", "#2ca02c"},
+                                                  {"sfm", "#7f7f7f"}};
+  std::ostringstream o;
+  o.precision(5);
+  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H + 24 << "'>\n";
+  o << "<rect width='100%' height='100%' fill='#f4f1ea'/>\n";
+  for (const NamedRegion& reg : s.regions) {
+    o << "<polygon fill='" << (reg.category == "patient" ? "#c4e2c8" : reg.category == "storage" ? "#f7e39a" : "#e6e0d2")
+      << "' stroke='#aaa' stroke-width='0.5' points='";
+    for (const Vec2& v : reg.polygon) o << X(v.x()) << "," << Y(v.y()) << " ";
+    o << "'/>\n";
+  }
+  for (const Wall& w : s.walls)
+    o << "<line x1='" << X(w.a.x()) << "' y1='" << Y(w.a.y()) << "' x2='" << X(w.b.x()) << "' y2='" << Y(w.b.y())
+      << "' stroke='#333' stroke-width='3'/>\n";
+  for (const Done* d : runs) {
+    o << "<polyline fill='none' stroke='" << colour.at(d->job.method) << "' stroke-width='1.5' stroke-opacity='0.6' points='";
+    for (std::size_t i = 0; i < d->result.record.robot.size(); i += 3)
+      o << X(d->result.record.robot[i].position.x()) << "," << Y(d->result.record.robot[i].position.y()) << " ";
+    o << "'/>\n";
+  }
+  double x = 6;
+  for (const auto& [m, c] : colour) {
+    o << "<text x='" << x << "' y='" << H + 17 << "' font-family='sans-serif' font-size='13' fill='" << c << "'>" << m << "</text>\n";
+    x += 120;
+  }
+  o << "</svg>\n";
+  return o.str();
+}
+
 int runMerge(const std::vector<std::string>& args) {
   std::vector<std::string> dirs;
   std::optional<std::string> out;
@@ -668,7 +704,17 @@ int main(int argc, char** argv) {
         }
         std::ofstream(dir / "plots" / (base + ".svg")) << episodeSvg(*d.job.task, d.result);
       }
-      std::printf("wrote %s/results.json, summary.csv, timing.json, trajectories/, plots/\n", dir.c_str());
+      std::map<std::string, std::vector<const Done*>> by_task;
+      std::map<std::string, const Task*> task_of;
+      for (std::size_t i = 0; i < jobs.size(); ++i)
+        if (done[i]) {
+          by_task[done[i]->job.task->name].push_back(&*done[i]);
+          task_of[done[i]->job.task->name] = done[i]->job.task;
+        }
+      for (const auto& [name, runs] : by_task)
+        std::ofstream(dir / "plots" / (name + "_overview.svg")) << overviewSvg(*task_of[name], runs);
+      std::printf("wrote %s/results.json, summary.csv, timing.json, trajectories/, plots/ (and a <task>_overview.svg each)\n",
+                  dir.c_str());
     }
     return g_interrupted ? 3 : 0;
   } catch (const UsageError& e) {
