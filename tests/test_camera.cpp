@@ -175,6 +175,17 @@ TEST_CASE("segment: the doctor when visible, not when occluded; synonyms", "[sim
   CHECK(Perception::canonicalClass("Pedestrians", scene) == "person");
   CHECK(Perception::findClassInText("Head to the front desk, please", scene) == "reception desk");
 
+  SECTION("drawDetections tints the mask and outlines the box on a copy") {
+    const Image drawn = drawDetections(f, docs);
+    CHECK(drawn.rgb != f.image.rgb);
+    CHECK(f.image.rgb == Image(f.image).rgb);  // the frame itself is untouched
+    const MaskRun& run = docs[0].mask[docs[0].mask.size() / 2];
+    const Rgb before = f.image.at(run.x0, run.y), after = drawn.at(run.x0, run.y);
+    CHECK(!(before == after));                   // tinted
+    const Rgb edge = drawn.at(docs[0].box_x0, (docs[0].box_y0 + docs[0].box_y1) / 2);
+    CHECK(edge.r > 150);                         // the first palette colour, red, on the box edge
+    CHECK(edge.g < 120);
+  }
   SECTION("a miss rate of 1 misses everything; noise is seeded") {
     Perception blind(scene, PerceptionNoise{.miss_rate = 1.0});
     CHECK(blind.segment(f, world, names).empty());

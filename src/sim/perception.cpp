@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "lisn/core/random.hpp"
@@ -246,6 +247,27 @@ std::vector<PerceivedInstance> SnapshotPerceptionTools::segment(std::span<const 
 PerceivedPoints SnapshotPerceptionTools::point(std::string_view text) {
   const PointAnswer a = perception_.point(frame_, pedestrians_, objects_, text);
   return {a.target, a.name, a.instance_id, a.image_points, a.world_points, a.reason};
+}
+
+Image drawDetections(const CameraFrame& frame, std::span<const Detection> detections) {
+  Image img = frame.image;
+  static const Rgb kPalette[6] = {{230, 25, 75}, {60, 180, 75}, {0, 130, 200}, {245, 130, 48}, {145, 30, 180}, {70, 240, 240}};
+  const Font& font = Font::standard();
+  for (std::size_t k = 0; k < detections.size(); ++k) {
+    const Detection& d = detections[k];
+    const Rgb c = kPalette[k % 6];
+    for (const MaskRun& run : d.mask)
+      for (int u = run.x0; u <= run.x1; ++u) img.blend(u, run.y, c, 0.35);
+    const double x0 = d.box_x0, y0 = d.box_y0, x1 = d.box_x1 + 1.0, y1 = d.box_y1 + 1.0;
+    drawLine(img, x0, y0, x1, y0, 2.0, c);
+    drawLine(img, x1, y0, x1, y1, 2.0, c);
+    drawLine(img, x1, y1, x0, y1, 2.0, c);
+    drawLine(img, x0, y1, x0, y0, 2.0, c);
+    char label[96];
+    std::snprintf(label, sizeof label, "%s %.2f", d.name.c_str(), d.confidence);
+    font.draw(img, x0 + 2, std::max(0.0, y0 - 15), label, 13.0, c);
+  }
+  return img;
 }
 
 }  // namespace lisn::sim

@@ -82,6 +82,10 @@ class SnapshotPerceptionTools final : public PerceptionTools {
   std::vector<DynamicObjectState> objects_;
 };
 
+/// Draws `segment`'s detections on a copy of the view: each mask tinted, its box outlined,
+/// its name and confidence written above it (for people to check what the slow loop saw).
+Image drawDetections(const CameraFrame& frame, std::span<const Detection> detections);
+
 class Perception {
  public:
   explicit Perception(const Scene& scene, PerceptionNoise noise = {}, std::uint64_t seed = 0);
