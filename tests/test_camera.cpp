@@ -5,6 +5,7 @@
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/perception.hpp"
 #include "lisn/sim/task_loader.hpp"
+#include "scenes.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -14,15 +15,9 @@ using namespace lisn::sim;
 
 namespace {
 
-// A 20 m box with a wall across x = 5 (y ∈ [−5, 5]) and a sign on its near face.
+// The test box (a wall across x = 5, y ∈ [−5, 5]) with a sign on the wall's near face.
 Scene signScene() {
-  Scene s;
-  s.name = "box";
-  s.bounds_min = Vec2(-10.5, -10.5);
-  s.bounds_max = Vec2(10.5, 10.5);
-  const Vec2 c[4] = {Vec2(-10, -10), Vec2(10, -10), Vec2(10, 10), Vec2(-10, 10)};
-  for (int i = 0; i < 4; ++i) s.walls.push_back({c[i], c[(i + 1) % 4]});
-  s.walls.push_back({Vec2(5, -5), Vec2(5, 5)});
+  Scene s = testing::boxScene();
   s.signs.push_back({"EXIT", Vec2(4.97, 1.0), Vec2(4.97, -1.0), 1.0, 1.6, "#1f4e79", "#ffffff"});
   return s;
 }

@@ -5,6 +5,7 @@
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
+#include "scenes.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -16,17 +17,7 @@ using namespace lisn::sim;
 
 namespace {
 
-// A 20 m × 20 m box centred on the origin with one wall across x = 5 from y = −5 to 5.
-Scene boxScene() {
-  Scene s;
-  s.name = "box";
-  s.bounds_min = Vec2(-10.5, -10.5);
-  s.bounds_max = Vec2(10.5, 10.5);
-  const Vec2 c[4] = {Vec2(-10, -10), Vec2(10, -10), Vec2(10, 10), Vec2(-10, 10)};
-  for (int i = 0; i < 4; ++i) s.walls.push_back({c[i], c[(i + 1) % 4]});
-  s.walls.push_back({Vec2(5, -5), Vec2(5, 5)});
-  return s;
-}
+using testing::boxScene;
 
 PedestrianSpec walker(std::string name, Vec2 start, std::vector<Waypoint> route, RouteMode mode) {
   PedestrianSpec p;

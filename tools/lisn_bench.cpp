@@ -401,31 +401,48 @@ void writeCsv(const fs::path& file, const std::vector<Summary>& rows) {
         << o(s.region.ci95) << "\n";
 }
 
+// The scene drawn as SVG at 20 px/m (map y up, SVG y down): shared by the episode plots and
+// the task overviews.
+struct SvgMap {
+  const Scene& s;
+  double ppm = 20.0;
+  double W = (s.bounds_max.x() - s.bounds_min.x()) * ppm, H = (s.bounds_max.y() - s.bounds_min.y()) * ppm;
+  [[nodiscard]] double X(double x) const { return (x - s.bounds_min.x()) * ppm; }
+  [[nodiscard]] double Y(double y) const { return (s.bounds_max.y() - y) * ppm; }
+  void regions(std::ostream& o) const {
+    for (const NamedRegion& reg : s.regions) {
+      o << "<polygon fill='" << (reg.category == "patient" ? "#c4e2c8" : reg.category == "storage" ? "#f7e39a" : "#e6e0d2")
+        << "' stroke='#aaa' stroke-width='0.5' points='";
+      for (const Vec2& v : reg.polygon) o << X(v.x()) << "," << Y(v.y()) << " ";
+      o << "'/>\n";
+    }
+  }
+  void walls(std::ostream& o) const {
+    for (const Wall& w : s.walls)
+      o << "<line x1='" << X(w.a.x()) << "' y1='" << Y(w.a.y()) << "' x2='" << X(w.b.x()) << "' y2='" << Y(w.b.y())
+        << "' stroke='#333' stroke-width='3'/>\n";
+  }
+};
+
 // One SVG per episode: regions, walls, the robot's path coloured by time, the pedestrians'
 // paths, the follow subject, collisions.
 std::string episodeSvg(const Task& task, const EpisodeResult& r) {
   const Scene& s = task.scene;
-  const double ppm = 20.0, W = (s.bounds_max.x() - s.bounds_min.x()) * ppm, H = (s.bounds_max.y() - s.bounds_min.y()) * ppm;
-  auto X = [&](double x) { return (x - s.bounds_min.x()) * ppm; };
-  auto Y = [&](double y) { return (s.bounds_max.y() - y) * ppm; };
+  const SvgMap map{s};
+  const double W = map.W, H = map.H;
+  auto X = [&](double x) { return map.X(x); };
+  auto Y = [&](double y) { return map.Y(y); };
   std::ostringstream o;
   o.precision(5);
   o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << " " << H << "'>\n";
   o << "<rect width='100%' height='100%' fill='#f4f1ea'/>\n";
-  for (const NamedRegion& reg : s.regions) {
-    o << "<polygon fill='" << (reg.category == "patient" ? "#c4e2c8" : reg.category == "storage" ? "#f7e39a" : "#e6e0d2")
-      << "' stroke='#aaa' stroke-width='0.5' points='";
-    for (const Vec2& v : reg.polygon) o << X(v.x()) << "," << Y(v.y()) << " ";
-    o << "'/>\n";
-  }
+  map.regions(o);
   for (const SceneObject& obj : s.objects) {
     o << "<polygon fill='" << obj.color << "' points='";
     for (const Vec2& v : obj.polygon) o << X(v.x()) << "," << Y(v.y()) << " ";
     o << "'/>\n";
   }
-  for (const Wall& w : s.walls)
-    o << "<line x1='" << X(w.a.x()) << "' y1='" << Y(w.a.y()) << "' x2='" << X(w.b.x()) << "' y2='" << Y(w.b.y())
-      << "' stroke='#333' stroke-width='3'/>\n";
+  map.walls(o);
   const std::string subject = task.success.follow ? task.success.follow->subject : "";
   for (const PersonTrack& p : r.record.people) {
     const bool is_subject = !subject.empty() && (p.name == subject || p.type == subject);
@@ -455,25 +472,18 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
 
 // One overview SVG per task: every episode's robot path, one colour per method.
 std::string overviewSvg(const Task& task, const std::vector<const Done*>& runs) {
-  const Scene& s = task.scene;
-  const double ppm = 20.0, W = (s.bounds_max.x() - s.bounds_min.x()) * ppm, H = (s.bounds_max.y() - s.bounds_min.y()) * ppm;
-  auto X = [&](double x) { return (x - s.bounds_min.x()) * ppm; };
-  auto Y = [&](double y) { return (s.bounds_max.y() - y) * ppm; };
+  const SvgMap map{task.scene};
+  const double W = map.W, H = map.H;
+  auto X = [&](double x) { return map.X(x); };
+  auto Y = [&](double y) { return map.Y(y); };
   const std::map<std::string, std::string> colour{{"modulator", "#d62728"}, {"vlm_nav", "#1f77b4"}, {"vlm_social_nav", "#2ca02c"},
                                                   {"sfm", "#7f7f7f"}};
   std::ostringstream o;
   o.precision(5);
   o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H + 24 << "'>\n";
   o << "<rect width='100%' height='100%' fill='#f4f1ea'/>\n";
-  for (const NamedRegion& reg : s.regions) {
-    o << "<polygon fill='" << (reg.category == "patient" ? "#c4e2c8" : reg.category == "storage" ? "#f7e39a" : "#e6e0d2")
-      << "' stroke='#aaa' stroke-width='0.5' points='";
-    for (const Vec2& v : reg.polygon) o << X(v.x()) << "," << Y(v.y()) << " ";
-    o << "'/>\n";
-  }
-  for (const Wall& w : s.walls)
-    o << "<line x1='" << X(w.a.x()) << "' y1='" << Y(w.a.y()) << "' x2='" << X(w.b.x()) << "' y2='" << Y(w.b.y())
-      << "' stroke='#333' stroke-width='3'/>\n";
+  map.regions(o);
+  map.walls(o);
   for (const Done* d : runs) {
     o << "<polyline fill='none' stroke='" << colour.at(d->job.method) << "' stroke-width='1.5' stroke-opacity='0.6' points='";
     for (std::size_t i = 0; i < d->result.record.robot.size(); i += 3)
