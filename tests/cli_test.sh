@@ -75,5 +75,26 @@ check "results.json identical for --jobs 1 and 2" cmp -s "$tmp/j1/results.json" 
 check "sharded then merged = unsharded" cmp -s "$tmp/j1/results.json" "$tmp/merged/results.json"
 check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
 
+# The baselines' replay backend from a recording written by hand (what --record writes: one
+# exchange a line); --views writes each request's view; the measured latency reaches Table III.
+reply() { printf '{"status": 200, "latency_s": 2.5, "response": "{\\"choices\\": [{\\"index\\": 0, \\"message\\": {\\"role\\": \\"assistant\\", \\"content\\": \\"%s\\"}}]}"}\n' "$1"; }
+for i in $(seq 1 30); do reply "{'action': 6}"; done > "$tmp/nav.jsonl"
+for i in $(seq 1 60); do reply "Move straight with constant"; done > "$tmp/social.jsonl"
+for rep in a b; do
+  "$bench" --task forklift_hurry --method vlm_nav --backend replay --replay "$tmp/nav.jsonl" --jobs 1 --scenario 1 --repeats 1 \
+    --max-time 10 --latency vlm_nav=model --views --out "$tmp/nav_$rep" >"$tmp/nav_$rep.out" 2>&1
+done
+check "vlm_nav replay runs" grep -q '"backend": "replay"' "$tmp/nav_a/results.json"
+check "vlm_nav replay: Table III shows the recorded latency" grep -q "2.50 s (measured" "$tmp/nav_a.out"
+check "vlm_nav replay: the waypoints were applied" grep -q '"applied":"waypoint:' "$tmp/nav_a/trajectories/forklift_hurry_vlm_nav_s1_r0.slow_loop.jsonl"
+check "vlm_nav replay: the model's words are kept" grep -q "\"text\":\"{'action': 6}\"" "$tmp/nav_a/trajectories/forklift_hurry_vlm_nav_s1_r0.slow_loop.jsonl"
+check "--views writes the request views" bash -c "ls '$tmp/nav_a/views/forklift_hurry_vlm_nav_s1_r0/'t0000.00.jpg"
+check "vlm_nav replay is byte-identical" cmp -s "$tmp/nav_a/results.json" "$tmp/nav_b/results.json"
+"$bench" --task public_area --method vlm_social_nav --backend replay --replay "$tmp/social.jsonl" --jobs 1 --scenario 1 --repeats 1 \
+  --max-time 10 --out "$tmp/social" >/dev/null 2>&1
+check "vlm_social_nav replay applies the hint" grep -q '"applied":"hint:(0.45,0)' "$tmp/social/trajectories/public_area_vlm_social_nav_s1_r0.slow_loop.jsonl"
+expect_exit 2 "--views writes into the --out directory" --task follow_doctor --views
+expect_exit 2 "cannot read the recording" --task follow_doctor --method vlm_nav --backend replay --replay "$tmp/none.jsonl" --jobs 1
+
 echo "$pass passed, $fails failed"
 [ "$fails" -eq 0 ]

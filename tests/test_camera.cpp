@@ -250,3 +250,28 @@ TEST_CASE("annotation, encoding and base64", "[sim][camera]") {
   CHECK(top.width == 420);  // 21 m at 20 px/m
   CHECK(top.height == 420);
 }
+
+TEST_CASE("VLM-Nav's rays end at the first obstacle their column shows", "[sim][camera]") {
+  // The box scene's wall across x = 5 faces the robot; its forward depth is the same in every
+  // column, so ray k (bearing b_k = 45° − (k − ½) · 7.5°) runs d / cos b_k − 0.45 m.
+  const Scene scene = testing::boxScene();
+  Renderer renderer(scene);
+  auto rays = [&](double x) {
+    World world(scene, {Vec2(x, 0), 0.0}, {}, WorldConfig{}, 1);
+    CameraFrame f;
+    renderer.renderCamera(world, CameraSpec{}, f);
+    return navigableCandidates(f, 12, 0.5, 1.7, 0.45);
+  };
+  auto bearing = [](int k) { return lisn::kPi / 4 - (k - 0.5) * lisn::kPi / 24; };
+  const auto far = rays(3.6);  // the wall 1.4 m ahead: every ray is navigable
+  REQUIRE(far.size() == 12);
+  for (const CandidateMarker& c : far) {
+    CHECK(c.bearing_rad == Approx(bearing(c.number)));
+    CHECK_THAT(c.range_m, WithinAbs(std::min(1.7, 1.4 / std::cos(bearing(c.number)) - 0.45), 0.01));
+  }
+  const auto near = rays(4.2);  // 0.8 m ahead: only the outer two on each side reach 0.5 m
+  std::vector<int> numbers;
+  for (const CandidateMarker& c : near) numbers.push_back(c.number);
+  CHECK(numbers == std::vector<int>{1, 2, 11, 12});
+  CHECK_THAT(near[1].range_m, WithinAbs(0.8 / std::cos(bearing(2)) - 0.45, 0.01));  // 0.512 m
+}

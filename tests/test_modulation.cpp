@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // The tool dispatcher (validation, envelope, variants) with a scripted perception, and the
 // rule-based modulator on the five instructions and paraphrases: the calls it makes.
+#include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/rules.hpp"
 #include "lisn/modulation/tools.hpp"
 #include "lisn/modulation/vocabulary.hpp"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 using Catch::Matchers::Contains;
@@ -277,5 +279,97 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     for (std::size_t k = 0; k < ma.calls.size(); ++k) CHECK(ma.calls[k].arguments == mb.calls[k].arguments);
     CHECK(ma.calls[0].name == "segment_social_entities");
     CHECK_THAT(ma.calls[0].arguments, Contains("patient"));
+  }
+}
+
+TEST_CASE("the baselines' answers: VLM-Nav's action, VLM-Social-Nav's move", "[vlm][baselines]") {
+  CHECK(lisn::parseVlmNavAction("{'action': 3}") == 3);
+  CHECK(lisn::parseVlmNavAction("I pick the ray toward the doctor.\n{\"action\": 12}") == 12);
+  CHECK(lisn::parseVlmNavAction("Action: 0") == 0);
+  CHECK(lisn::parseVlmNavAction("{'action':'7'}") == 7);
+  CHECK_FALSE(lisn::parseVlmNavAction("I would go left"));
+  CHECK_FALSE(lisn::parseVlmNavAction("{'action': }"));
+  using Words = std::pair<std::string, std::string>;
+  CHECK(lisn::parseSocialNavReply("Move left with slow down.") == Words{"left", "slow down"});
+  CHECK(lisn::parseSocialNavReply("The corridor is busy. move RIGHT with  Speed\nUp") == Words{"right", "speed up"});
+  CHECK(lisn::parseSocialNavReply("Move straight with stop") == Words{"straight", "stop"});
+  CHECK_FALSE(lisn::parseSocialNavReply("Move backward with constant"));
+  CHECK_FALSE(lisn::parseSocialNavReply("go left"));
+  CHECK(lisn::socialNavHint("left", "slow down") == std::pair<double, double>{0.15, 0.15});
+  CHECK(lisn::socialNavHint("right", "speed up") == std::pair<double, double>{0.50, -0.15});
+  CHECK_FALSE(lisn::socialNavHint("up", "constant"));
+
+  lisn::Observation obs;
+  obs.robot.pose = {Vec2(1, 2), lisn::kPi / 2};
+  obs.candidates = {{2, 1.2, 0.5}, {5, 1.7, 0.0}};
+  const lisn::VlmNavCandidates rays;
+  const Modulation two = lisn::vlmNavActionModulation(2, obs, rays);
+  REQUIRE(two.goal);  // 1.2 m at 90° + 0.5 rad from (1, 2)
+  CHECK(two.goal->x() == Approx(1.0 - 1.2 * std::sin(0.5)));
+  CHECK(two.goal->y() == Approx(2.0 + 1.2 * std::cos(0.5)));
+  CHECK_FALSE(two.goal_yaw);
+  const Modulation back = lisn::vlmNavActionModulation(0, obs, rays);
+  CHECK(*back.goal == Vec2(1, 2));
+  CHECK(*back.goal_yaw == Approx(-lisn::kPi / 2));
+  const Modulation bad = lisn::vlmNavActionModulation(3, obs, rays);
+  CHECK(bad.empty());
+  REQUIRE(bad.notes.size() == 1);
+  CHECK_THAT(bad.notes[0], Contains("action 3 is not one of the drawn actions (2, 5, 0 = turn around)"));
+}
+
+TEST_CASE("the baselines' rule-based deciders", "[vlm][baselines]") {
+  ScriptedPerception eyes;
+  lisn::Observation obs;
+  obs.perception = &eyes;
+  obs.robot.pose = {Vec2(0, 0), 0.0};
+  obs.instruction = "Follow the doctor";
+  const double doctor_bearing = std::atan2(1.0, 3.0);  // 0.3217 rad
+  SECTION("VLM-Nav picks the drawn ray nearest to the doctor's bearing") {
+    obs.candidates = {{1, 1.2, 0.6}, {2, 1.5, 0.3}, {3, 1.7, 0.0}, {4, 1.0, -0.3}};
+    lisn::VlmNavRules nav;
+    nav.request(obs);
+    const Modulation m = nav.wait()->modulation;
+    REQUIRE(m.goal);
+    CHECK(m.goal->x() == Approx(1.5 * std::cos(0.3)));
+    CHECK(m.goal->y() == Approx(1.5 * std::sin(0.3)));
+    CHECK(lisn::parseVlmNavAction(m.text) == 2);  // its words say what it did
+  }
+  SECTION("VLM-Nav without drawn rays: the full-length ray k = 4 of 12 (bearing 45° − 3.5 · 7.5°)") {
+    lisn::VlmNavRules nav;
+    nav.request(obs);
+    const Modulation m = nav.wait()->modulation;
+    const double b4 = lisn::kPi / 4 - 3.5 * lisn::kPi / 24;
+    CHECK(lisn::vlmNavBearing(4, nav.candidates()) == Approx(b4));
+    CHECK(std::abs(b4 - doctor_bearing) < lisn::kPi / 48);
+    REQUIRE(m.goal);
+    CHECK(m.goal->x() == Approx(1.7 * std::cos(b4)));
+    CHECK(m.goal->y() == Approx(1.7 * std::sin(b4)));
+  }
+  SECTION("VLM-Nav turns around when the target is not in view") {
+    obs.instruction = "Go to the forklift";
+    lisn::VlmNavRules nav;
+    nav.request(obs);
+    const Modulation m = nav.wait()->modulation;
+    CHECK(lisn::parseVlmNavAction(m.text) == 0);
+    CHECK(*m.goal == Vec2(0, 0));
+    CHECK(*m.goal_yaw == Approx(lisn::kPi));
+  }
+  SECTION("VLM-Social-Nav: 2 m short of the doctor; the nurse 4.1 m ahead is not close, so left toward the doctor") {
+    lisn::VlmSocialNavRules social;
+    social.request(obs);
+    const Modulation m = social.wait()->modulation;
+    REQUIRE(m.goal);
+    CHECK(m.goal->x() == Approx(3.0 - 6.0 / std::sqrt(10.0)));
+    CHECK(m.goal->y() == Approx(1.0 - 2.0 / std::sqrt(10.0)));
+    CHECK(m.text == "Move left with constant");
+    CHECK(m.velocity_hint == std::pair<double, double>{0.45, 0.15});
+  }
+  SECTION("VLM-Social-Nav slows down and turns away from a person 2 m ahead on the right") {
+    obs.robot.pose = {Vec2(2, -0.6), -0.2};  // the nurse at (4, −1): 2.04 m away, bearing ≈ 0.004 rad
+    lisn::VlmSocialNavRules social;
+    social.request(obs);
+    const Modulation m = social.wait()->modulation;
+    CHECK(m.text == "Move right with slow down");
+    CHECK(m.velocity_hint == std::pair<double, double>{0.15, -0.15});
   }
 }

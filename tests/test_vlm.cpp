@@ -334,3 +334,103 @@ TEST_CASE("realtime clock: the fast loop keeps driving while the model thinks", 
   while (k + 1 < r.record.t.size() && r.record.t[k + 1] < r.modulations[0].applied_at_s) ++k;
   CHECK(std::abs(lisn::wrapAngle(r.record.robot[k].yaw - r.record.robot[0].yaw)) > 0.3);
 }
+
+TEST_CASE("the baselines over the wire: no tools, one round, their answers parsed", "[vlm][baselines]") {
+  FakeServer server;
+  struct Eyes final : lisn::PerceptionTools {  // a doctor at (3, 1)
+    std::vector<lisn::PerceivedInstance> segment(std::span<const std::string>) override {
+      lisn::PerceivedInstance p;
+      p.id = 1;
+      p.cls = "doctor";
+      p.name = "Doctor_1";
+      p.is_person = true;
+      p.position = lisn::Vec2(3, 1);
+      return {p};
+    }
+    lisn::PerceivedPoints point(std::string_view) override { return {}; }
+  } eyes;
+  auto obs = observation();
+  obs.instruction = "Follow the doctor";
+  obs.perception = &eyes;
+  auto view = std::make_shared<lisn::ViewImage>();
+  view->jpeg = lisn::sim::encodeJpeg(lisn::sim::Image(64, 48, {10, 200, 30}), 80);
+  obs.view = view;
+  auto cfg = config(server);
+  SECTION("VLM-Nav: the numbers drawn are listed, {'action': k} becomes the end of ray k") {
+    server.script({{200, textReply("The doctor is slightly left. {'action': 2}").dump()}, {200, textReply("I am unsure.").dump()}});
+    cfg.method = lisn::VlmConfig::Method::kVlmNav;
+    lisn::VlmModulator vlm(cfg);
+    obs.candidates = {{2, 1.2, 0.5}, {5, 1.7, 0.0}};
+    const auto reply = ask(vlm, obs);
+    REQUIRE(reply.modulation.goal);
+    CHECK(reply.modulation.goal->x() == Approx(1.2 * std::cos(0.5)));
+    CHECK(reply.modulation.goal->y() == Approx(1.2 * std::sin(0.5)));
+    CHECK(reply.modulation.text == "The doctor is slightly left. {'action': 2}");
+    const json r = json::parse(server.requests()[0]);
+    CHECK_FALSE(r.contains("tools"));
+    CHECK_THAT(r["messages"][0]["content"].get<std::string>(), Contains("{'action': k}"));  // tasks/prompts/vlm_nav.md
+    const json& parts = r["messages"].back()["content"];
+    CHECK_THAT(parts[0]["text"].get<std::string>(), Contains("the actions you can take: 2 5; 0 = turn around"));
+    CHECK(parts[1]["type"] == "image_url");
+    const auto unsure = ask(vlm, obs);
+    CHECK(unsure.modulation.empty());
+    REQUIRE(unsure.modulation.notes.size() == 1);
+    CHECK_THAT(unsure.modulation.notes[0], Contains("the reply has no {'action': k}: \"I am unsure.\""));
+    CHECK(server.requests().size() == 2);  // one round each
+  }
+  SECTION("VLM-Social-Nav: the move becomes the hint, the goal is the method's own") {
+    server.script({{200, textReply("A nurse is ahead. Move left with slow down.").dump()}});
+    cfg.method = lisn::VlmConfig::Method::kVlmSocialNav;
+    lisn::VlmModulator vlm(cfg);
+    const auto reply = ask(vlm, obs);
+    CHECK(reply.modulation.velocity_hint == std::pair<double, double>{0.15, 0.15});
+    REQUIRE(reply.modulation.goal);  // 2 m short of the doctor
+    CHECK(reply.modulation.goal->x() == Approx(3.0 - 6.0 / std::sqrt(10.0)));
+    const json r = json::parse(server.requests()[0]);
+    CHECK_FALSE(r.contains("tools"));
+    CHECK_THAT(r["messages"][0]["content"].get<std::string>(), Contains("Move DIRECTION with SPEED"));
+  }
+}
+
+TEST_CASE("VLM-Nav over the wire drives the episode; record then replay byte-identically", "[vlm][baselines][determinism]") {
+  FakeServer server;
+  std::vector<FakeServer::Reply> ahead(40, {200, textReply("{'action': 6}").dump()});
+  server.script(ahead);
+  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_vlm_nav";
+  std::filesystem::create_directories(dir);
+  const auto record = dir / "exchanges.jsonl";
+  std::filesystem::remove(record);
+  auto cfg = config(server);
+  cfg.method = lisn::VlmConfig::Method::kVlmNav;
+  cfg.record_file = record.string();
+  const auto task = lisn::sim::findTask("forklift_hurry");
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.fast_loop = lisn::sim::FastLoop::kWaypointTracker;
+  ecfg.max_time_s = 15.0;
+  ecfg.latency.seconds = 1.0;
+  ecfg.encode_view = true;
+  ecfg.keep_views = true;
+  std::string live;
+  {
+    lisn::VlmModulator vlm(cfg);
+    const auto r = lisn::sim::runEpisode(task, 0, 0, 0, &vlm, ecfg);
+    live = lisn::sim::episodeJson(r);
+    REQUIRE(r.modulations.size() >= 2);
+    CHECK_THAT(r.modulations[0].summary, Contains("waypoint:"));
+    CHECK(r.views.size() == server.requests().size());  // every request's view was kept
+    const double moved = (r.record.robot.back().position - r.record.robot.front().position).norm();
+    CHECK(moved > 1.0);  // ray 6 runs straight ahead (7.5° left): the robot drove
+    // The view sent is the one kept, with the numbered rays drawn: red pixels.
+    const lisn::sim::Image seen = lisn::sim::decodeImage(r.views[0].jpeg);
+    int red = 0;
+    for (int y = seen.height / 2; y < seen.height; ++y)
+      for (int x = 0; x < seen.width; ++x) red += seen.at(x, y).r > 180 && seen.at(x, y).g < 70 && seen.at(x, y).b < 70;
+    CHECK(red > 200);
+  }
+  auto recording = std::make_shared<lisn::VlmRecording>(record.string());
+  lisn::VlmConfig replay_cfg;
+  replay_cfg.method = lisn::VlmConfig::Method::kVlmNav;
+  lisn::ReplayModulator replay(recording, replay_cfg);
+  CHECK(lisn::sim::episodeJson(lisn::sim::runEpisode(task, 0, 0, 0, &replay, ecfg)) == live);
+  CHECK(recording->served() == recording->size());
+}

@@ -58,6 +58,8 @@ struct Options {
   std::optional<std::string> record, replay;
   bool measured_latency = false;          // --latency modulator=model
   bool realtime = false;                  // --clock realtime
+  bool views = false;                     // --views
+  std::shared_ptr<VlmRecording> recording;  // --backend replay
 };
 
 const char* kHelp = R"(lisn_bench — run LISN-Bench on the deterministic simulator
@@ -72,8 +74,9 @@ options:
                     forklift_careful), a task file, or all              e.g. --task follow_doctor
   --method M        modulator | vlm_nav | vlm_social_nav | sfm | all (default modulator)
                                                                         e.g. --method all
-  --backend B       the slow loop's backend: rules (offline, deterministic; default), vlm (an
-                    OpenAI-compatible endpoint), replay (a --record of a vlm run, offline)
+  --backend B       the slow loop's backend, for every method but sfm: rules (offline,
+                    deterministic; default), vlm (an OpenAI-compatible endpoint), replay (a
+                    --record of a vlm run, offline)                      e.g. --backend vlm
   --endpoint URL    the vlm backend's base URL          e.g. --endpoint http://127.0.0.1:8000/v1
   --model M         the model name                      e.g. --model gpt-4o
   --api-key-env VAR the environment variable with the API key (never printed or recorded)
@@ -91,7 +94,10 @@ options:
   --seed S          base seed (default 0)                               e.g. --seed 7
   --jobs J          episodes in parallel (default: the number of cores) e.g. --jobs 2
   --shard i/n       run only the i-th of n interleaved parts (1-based)  e.g. --shard 1/4
-  --out DIR         write results.json, summary.csv, timing.json, trajectories/, plots/
+  --out DIR         write results.json, summary.csv, timing.json, trajectories/ (the robot's and
+                    people's paths, and what the slow loop said and applied), plots/
+  --views           also write every slow-loop request's view, as the modulator got it (VLM-Nav's
+                    numbered rays drawn), to DIR/views/<episode>/t<seconds>.jpg (needs --out)
   --latency M=S     the slow loop's latency for method M, seconds, or "model" for the measured
                     latency of real calls (defaults: the paper's Table III: modulator 7.09,
                     vlm_nav 9.07, vlm_social_nav 1.75)
@@ -185,14 +191,12 @@ Options parseArgs(const std::vector<std::string>& args) {
         throw UsageError("--latency: '" + m + "' is not a method with a slow loop (modulator, vlm_nav, vlm_social_nav)");
       if (v.substr(eq + 1) == "model") o.measured_latency = true;  // the measured wall latency of real calls
       else o.latency[m] = parseDouble("--latency", v.substr(eq + 1), 0.0, 600.0);
-    } else if (a == "--max-time") o.max_time = parseDouble(a, value(), 0.1, 3600.0);
+    } else if (a == "--views") o.views = true;
+    else if (a == "--max-time") o.max_time = parseDouble(a, value(), 0.1, 3600.0);
     else throw UsageError("unknown argument '" + a + "' (see --help)");
   }
   if (o.tasks.empty()) throw UsageError("--task is required, e.g. --task follow_doctor (see --help)");
   if (o.backend != "rules") {
-    for (const std::string& m : o.methods)
-      if (m == "vlm_nav" || m == "vlm_social_nav")
-        throw UsageError("the " + o.backend + " backend drives the modulator method only in this build; the baselines run with --backend rules");
     if (o.backend == "vlm") {
       try {
         validateVlmConfig(o.vlm);
@@ -203,7 +207,15 @@ Options parseArgs(const std::vector<std::string>& args) {
     }
     if (o.backend == "replay" && !o.replay) throw UsageError("--backend replay needs --replay FILE (a --record of a vlm run)");
     if (o.backend == "replay" && o.jobs > 1) throw UsageError("--backend replay needs --jobs 1 (exchanges are served in order)");
+    if (o.backend == "replay") {
+      try {
+        o.recording = std::make_shared<VlmRecording>(*o.replay);
+      } catch (const std::runtime_error& e) {
+        throw UsageError(std::string(e.what()) + " (--replay)");
+      }
+    }
   }
+  if (o.views && !o.out) throw UsageError("--views writes into the --out directory: add --out DIR");
   if (o.record) o.vlm.record_file = *o.record;
   return o;
 }
@@ -230,32 +242,26 @@ EpisodeResult runJob(const Job& j, const Options& o) {
   EpisodeConfig cfg;
   cfg.max_time_s = o.max_time;
   if (o.realtime) cfg.clock = Clock::kRealtime;
+  cfg.keep_views = o.views;
+  if (j.method == "vlm_nav") cfg.fast_loop = FastLoop::kWaypointTracker;
+  if (j.method == "vlm_social_nav") cfg.fast_loop = FastLoop::kCandidateScorer;
   std::unique_ptr<Modulator> modulator;
-  if (j.method == "modulator" && o.backend == "vlm") {
-    modulator = std::make_unique<VlmModulator>(o.vlm);
+  if (j.method != "sfm" && o.backend != "rules") {
+    VlmConfig vc = o.vlm;
+    vc.method = j.method == "vlm_nav" ? VlmConfig::Method::kVlmNav
+                : j.method == "vlm_social_nav" ? VlmConfig::Method::kVlmSocialNav
+                                               : VlmConfig::Method::kModulator;
+    vc.vlm_nav = cfg.vlm_nav_candidates;
+    if (o.backend == "vlm") modulator = std::make_unique<VlmModulator>(vc);
+    else modulator = std::make_unique<ReplayModulator>(o.recording, vc);  // one recording across the episodes, in order
     cfg.encode_view = true;
     cfg.latency.use_measured = o.measured_latency;
-  } else if (j.method == "modulator" && o.backend == "replay") {
-    static std::unique_ptr<ReplayModulator> replay;  // one recording across the episodes, in order
-    if (!replay) replay = std::make_unique<ReplayModulator>(*o.replay, o.vlm);
-    struct Borrowed final : Modulator {
-      Modulator& inner;
-      explicit Borrowed(Modulator& m) : inner(m) {}
-      std::string name() const override { return inner.name(); }
-      void request(const Observation& obs) override { inner.request(obs); }
-      std::optional<ModulationReply> poll() override { return inner.poll(); }
-      std::optional<ModulationReply> wait() override { return inner.wait(); }
-    };
-    modulator = std::make_unique<Borrowed>(*replay);
-    cfg.encode_view = true;
-    cfg.latency.use_measured = o.measured_latency;
-  } else if (j.method == "modulator") modulator = std::make_unique<RuleBasedModulator>();
-  else if (j.method == "vlm_nav") {
-    modulator = std::make_unique<VlmNavRules>();
-    cfg.fast_loop = FastLoop::kWaypointTracker;
+  } else if (j.method == "modulator") {
+    modulator = std::make_unique<RuleBasedModulator>();
+  } else if (j.method == "vlm_nav") {
+    modulator = std::make_unique<VlmNavRules>(cfg.vlm_nav_candidates);
   } else if (j.method == "vlm_social_nav") {
     modulator = std::make_unique<VlmSocialNavRules>();
-    cfg.fast_loop = FastLoop::kCandidateScorer;
   }
   const auto lat = o.latency.find(j.method);
   cfg.latency.seconds = lat != o.latency.end() ? lat->second : defaultLatency(j.method);
@@ -567,7 +573,10 @@ int main(int argc, char** argv) {
                   "  vlm_nav          VLM-Nav: pick a numbered candidate ray, drive to it\n"
                   "  vlm_social_nav   VLM-Social-Nav: \"Move DIRECTION with SPEED\" biasing 14 scored candidates\n"
                   "  sfm              the fast loop alone, default parameters, handed the scenario goal (ablation)\n"
-                  "backends:\n  rules            offline rule-based deciders (deterministic)\n");
+                  "backends (for every method but sfm):\n"
+                  "  rules            offline rule-based deciders (deterministic; the default)\n"
+                  "  vlm              a model behind an OpenAI-compatible endpoint (--endpoint, --model)\n"
+                  "  replay           a --record of a vlm run, served back offline (--replay FILE)\n");
       return 0;
     }
     const Options o = parseArgs(args);
@@ -645,7 +654,7 @@ int main(int argc, char** argv) {
     // Collect in job order (independent of --jobs and of which thread ran what).
     Json episodes = Json::array();
     std::map<std::string, std::string> titles;
-    std::map<std::string, std::vector<double>> step_means, step_p99s;
+    std::map<std::string, std::vector<double>> step_means, step_p99s, slow_measured;
     for (std::size_t i = 0; i < jobs.size(); ++i) {
       if (!done[i]) continue;
       Json row = episodeRow(*done[i], o.backend);
@@ -654,6 +663,7 @@ int main(int argc, char** argv) {
       titles[done[i]->job.task->name] = done[i]->job.task->title;
       step_means[done[i]->job.method].push_back(done[i]->result.timing.control_step_mean_us);
       step_p99s[done[i]->job.method].push_back(done[i]->result.timing.control_step_p99_us);
+      for (double l : done[i]->result.timing.slow_loop_latency_s) slow_measured[done[i]->job.method].push_back(l);
     }
     const auto rows = summarise(episodes);
     printTable(rows, titles);
@@ -665,7 +675,13 @@ int main(int argc, char** argv) {
       for (double v : step_means[m]) mean += v / static_cast<double>(step_means[m].size());
       for (double v : step_p99s[m]) p99 = std::max(p99, v);
       char slow_s[64];
-      std::snprintf(slow_s, sizeof slow_s, m == "sfm" ? "none" : "%.2f s (latency model)", slow);
+      if (const auto& real = slow_measured[m]; !real.empty()) {  // real calls: their measured mean
+        double sum = 0;
+        for (double l : real) sum += l;
+        std::snprintf(slow_s, sizeof slow_s, "%.2f s (measured, %zu calls)", sum / static_cast<double>(real.size()), real.size());
+      } else {
+        std::snprintf(slow_s, sizeof slow_s, m == "sfm" ? "none" : "%.2f s (latency model)", slow);
+      }
       std::printf("  %-15s %-26s mean %.1f us, p99 %.1f us\n", m.c_str(), slow_s, mean, p99);
     }
     std::printf("\n%zu episodes in %.1f s wall (%d jobs)%s\n", episodes.size(), wall, o.jobs,
@@ -696,6 +712,7 @@ int main(int argc, char** argv) {
       writeCsv(dir / "summary.csv", rows);
       Json timing{{"wall_s", wall}, {"jobs", o.jobs}, {"episodes", episodes.size()},
                   {"shard", std::to_string(o.shard + 1) + "/" + std::to_string(o.shards)}};
+      for (const auto& [m, real] : slow_measured) timing["slow_loop_measured_s"][m] = real;
       std::ofstream(dir / "timing.json") << timing.dump(1) << "\n";
       for (std::size_t i = 0; i < jobs.size(); ++i) {
         if (!done[i]) continue;
@@ -712,7 +729,25 @@ int main(int argc, char** argv) {
           line["people"] = people;
           traj << line.dump() << "\n";
         }
+        std::ofstream slow(dir / "trajectories" / (base + ".slow_loop.jsonl"));  // what the slow loop said, and what was applied
+        for (const ModulationEvent& ev : d.result.modulations) {
+          Json calls = Json::array();
+          for (const ToolCallRecord& c : ev.calls) calls.push_back({{"name", c.name}, {"arguments", c.arguments}, {"ok", c.ok}, {"result", c.result}});
+          slow << Json{{"requested_at_s", ev.requested_at_s}, {"applied_at_s", ev.applied_at_s}, {"applied", ev.summary},
+                       {"text", ev.text}, {"notes", ev.notes}, {"calls", calls}}.dump()
+               << "\n";
+        }
         std::ofstream(dir / "plots" / (base + ".svg")) << episodeSvg(*d.job.task, d.result);
+        if (o.views) {
+          const fs::path views = dir / "views" / base;
+          fs::create_directories(views);
+          for (const RequestView& v : d.result.views) {
+            char name[32];
+            std::snprintf(name, sizeof name, "t%07.2f.jpg", v.t);
+            std::ofstream(views / name, std::ios::binary)
+                .write(reinterpret_cast<const char*>(v.jpeg.data()), static_cast<std::streamsize>(v.jpeg.size()));
+          }
+        }
       }
       std::map<std::string, std::vector<const Done*>> by_task;
       std::map<std::string, const Task*> task_of;

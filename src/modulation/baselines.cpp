@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "lisn/modulation/baselines.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <regex>
 #include <cstdio>
 #include <vector>
 
@@ -48,34 +51,95 @@ std::optional<Vec2> perceivedTarget(const InstructionIntent& intent, const Obser
   return std::nullopt;
 }
 
-Modulation VlmNavRules::compute(const Observation& obs) {
+double vlmNavBearing(int k, const VlmNavCandidates& c) { return c.fov_rad / 2 - (k - 0.5) * c.fov_rad / c.count; }
+
+std::vector<CandidateAction> vlmNavCandidates(const Observation& obs, const VlmNavCandidates& c) {
+  if (!obs.candidates.empty()) return obs.candidates;
+  std::vector<CandidateAction> rays;
+  for (int k = 1; k <= c.count; ++k) rays.push_back({k, c.max_range, vlmNavBearing(k, c)});
+  return rays;
+}
+
+std::optional<int> parseVlmNavAction(std::string_view text) {
+  static const std::regex kAction(R"re(['"]?action['"]?\s*[:=]\s*['"]?(-?\d{1,6}))re", std::regex::icase);
+  std::match_results<std::string_view::const_iterator> m;
+  if (!std::regex_search(text.begin(), text.end(), m, kAction)) return std::nullopt;
+  return std::stoi(m[1].str());
+}
+
+Modulation vlmNavActionModulation(int k, const Observation& obs, const VlmNavCandidates& c) {
   Modulation m;
+  const Pose2& pose = obs.robot.pose;
+  if (k == 0) {  // turn around on the spot
+    m.goal = pose.position;
+    m.goal_yaw = wrapAngle(pose.yaw + kPi);
+    return m;
+  }
+  const std::vector<CandidateAction> cands = vlmNavCandidates(obs, c);
+  for (const CandidateAction& a : cands)
+    if (a.number == k) {
+      m.goal = pose.position + a.range_m * unitFromAngle(pose.yaw + a.bearing_rad);
+      return m;
+    }
+  std::string drawn;
+  for (const CandidateAction& a : cands) drawn += std::to_string(a.number) + ", ";
+  m.notes.push_back("vlm_nav: action " + std::to_string(k) + " is not one of the drawn actions (" + drawn + "0 = turn around)");
+  return m;
+}
+
+Modulation VlmNavRules::compute(const Observation& obs) {
   const InstructionIntent intent = parseInstruction(obs.instruction);
   std::string what;
   const auto target = perceivedTarget(intent, obs, &what);
   const Pose2& pose = obs.robot.pose;
+  const std::vector<CandidateAction> cands = vlmNavCandidates(obs, candidates_);
   char buf[160];
-  if (!target) {
-    // "0 = turn around": nothing to aim at in view.
-    m.goal = pose.position;
-    m.goal_yaw = wrapAngle(pose.yaw + kPi);
-    m.text = "{'action': 0}  (turn around: the target is not in view)";
+  if (!target || cands.empty()) {
+    Modulation m = vlmNavActionModulation(0, obs, candidates_);
+    m.text = target ? "{'action': 0}  (turn around: no navigable ray in view)" : "{'action': 0}  (turn around: the target is not in view)";
     return m;
   }
+  // The drawn ray nearest to the target's bearing, as the VLM is asked to choose.
   const double bearing = wrapAngle(angleOf(*target - pose.position) - pose.yaw);
-  const int n = candidates_.count;
-  int best = 1;
-  double best_err = 1e9, best_bearing = 0.0;
-  for (int k = 1; k <= n; ++k) {  // numbered left to right as drawn
-    const double b = candidates_.fov_rad / 2 - (k - 0.5) * candidates_.fov_rad / n;
-    const double err = std::abs(wrapAngle(b - bearing));
-    if (err < best_err) best_err = err, best = k, best_bearing = b;
-  }
-  const double range = std::clamp((*target - pose.position).norm(), candidates_.min_range, candidates_.max_range);
-  m.goal = pose.position + range * unitFromAngle(pose.yaw + best_bearing);
-  std::snprintf(buf, sizeof buf, "{'action': %d}  (toward %s at %.0f deg)", best, what.c_str(), bearing * 180.0 / kPi);
+  const CandidateAction* best = &cands.front();
+  for (const CandidateAction& a : cands)
+    if (std::abs(wrapAngle(a.bearing_rad - bearing)) < std::abs(wrapAngle(best->bearing_rad - bearing))) best = &a;
+  Modulation m = vlmNavActionModulation(best->number, obs, candidates_);
+  std::snprintf(buf, sizeof buf, "{'action': %d}  (toward %s at %.0f deg)", best->number, what.c_str(), bearing * 180.0 / kPi);
   m.text = buf;
   return m;
+}
+
+std::optional<std::pair<std::string, std::string>> parseSocialNavReply(std::string_view text) {
+  static const std::regex kMove(R"re(move\s+(left|straight|right)\s+with\s+(slow\s+down|constant|speed\s+up|stop))re",
+                                std::regex::icase);
+  std::match_results<std::string_view::const_iterator> m;
+  if (!std::regex_search(text.begin(), text.end(), m, kMove)) return std::nullopt;
+  auto words = [](std::string w) {
+    std::string out;
+    bool space = false;
+    for (const char ch : w) {
+      if (std::isspace(static_cast<unsigned char>(ch))) {
+        space = true;
+        continue;
+      }
+      if (space && !out.empty()) out += ' ';
+      space = false;
+      out += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    }
+    return out;
+  };
+  return std::make_pair(words(m[1].str()), words(m[2].str()));
+}
+
+std::optional<Vec2> socialNavGoal(const InstructionIntent& intent, const Observation& obs, std::string* what) {
+  const auto target = perceivedTarget(intent, obs, what);
+  if (target && !intent.follow.empty()) {
+    // Following: stand off 2 m from the person, on the robot's side.
+    const Vec2 away = normalizedOr(obs.robot.pose.position - *target, Vec2(1, 0));
+    return Vec2(*target + 2.0 * away);
+  }
+  return target;
 }
 
 Modulation VlmSocialNavRules::compute(const Observation& obs) {
@@ -83,14 +147,8 @@ Modulation VlmSocialNavRules::compute(const Observation& obs) {
   const InstructionIntent intent = parseInstruction(obs.instruction);
   std::string what;
   const auto target = perceivedTarget(intent, obs, &what);
+  m.goal = socialNavGoal(intent, obs);
   const Pose2& pose = obs.robot.pose;
-  if (target && !intent.follow.empty()) {
-    // Following: stand off 2 m from the person, on the robot's side.
-    const Vec2 away = normalizedOr(pose.position - *target, Vec2(1, 0));
-    m.goal = *target + 2.0 * away;
-  } else if (target) {
-    m.goal = *target;
-  }
   // The nearest person in view, and where.
   std::string direction = "straight", speed = "constant";
   if (obs.perception) {

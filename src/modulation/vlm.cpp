@@ -19,6 +19,7 @@
 
 #include "lisn/core/encoding.hpp"
 #include "lisn/core/random.hpp"
+#include "lisn/modulation/rules.hpp"
 
 namespace lisn {
 namespace {
@@ -134,28 +135,123 @@ class Exchange {
                                      "tasks"
 #endif
                          ) +
-             "/prompts/modulator.md";
+             "/prompts/" + promptName(config.method) + ".md";
     }
     system_prompt_ = readFile(file);
-    if (system_prompt_.empty()) system_prompt_ = "You modulate a social-force navigation controller through tools.";
+    if (system_prompt_.empty()) system_prompt_ = fallbackPrompt(config.method);
   }
 
-  ModulationReply run(const Observation& obs, Rng& rng) {
-    ModulationReply reply;
-    reply.requested_at_s = obs.time_s;
-    Modulation m;
-    dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});
+  static std::string promptName(VlmConfig::Method m) {
+    switch (m) {
+      case VlmConfig::Method::kVlmNav: return "vlm_nav";
+      case VlmConfig::Method::kVlmSocialNav: return "vlm_social_nav";
+      case VlmConfig::Method::kModulator: break;
+    }
+    return "modulator";
+  }
+  static std::string fallbackPrompt(VlmConfig::Method m) {
+    switch (m) {
+      case VlmConfig::Method::kVlmNav: return "Choose the numbered action that best follows the instruction. Answer {'action': k}; 0 turns around.";
+      case VlmConfig::Method::kVlmSocialNav:
+        return "Answer 'Move DIRECTION with SPEED', DIRECTION one of left, straight, right; SPEED one of slow down, constant, speed up, stop.";
+      case VlmConfig::Method::kModulator: break;
+    }
+    return "You modulate a social-force navigation controller through tools.";
+  }
+
+  // One HTTP call with retries for 429 and 5xx; the error message, empty on success.
+  std::string call(const Json& body, Rng& rng, double& latency, std::vector<ToolCall>& calls, std::string& text, Json& assistant) {
+    std::string error;
+    for (int attempt = 0;; ++attempt) {
+      const HttpResult r = transport_(body.dump());
+      latency += r.latency_s;
+      calls.clear();
+      text.clear();
+      bool quota = false;
+      if (r.status == 0) error = r.error.empty() ? "no response" : r.error;
+      else error = parseReply(r.body, r.status, calls, text, assistant, quota);
+      const bool retryable = !quota && (r.status == 429 || r.status >= 500);
+      if (error.empty() || !retryable || attempt >= config_.retries) {
+        if (quota) error += " (insufficient quota: not retried)";
+        return error;
+      }
+      const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);
+      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 30.0)));
+    }
+  }
+
+  // The conversation up to the current view: system prompt, instruction, history, view.
+  Json conversation(const Observation& obs, Json& view) const {
     Json messages = Json::array();
     messages.push_back({{"role", "system"}, {"content", system_prompt_}});
     messages.push_back({{"role", "user"}, {"content", obs.instruction}});
     for (const Json& h : history_) messages.push_back(h);
-    Json view = {{"role", "user"}};
-    Json parts = Json::array({{{"type", "text"}, {"text", "Current view at t = " + std::to_string(obs.time_s) + " s."}}});
+    std::string caption = "Current view at t = " + std::to_string(obs.time_s) + " s.";
+    if (config_.method == VlmConfig::Method::kVlmNav) {
+      caption += " The numbered red rays are the actions you can take:";
+      for (const CandidateAction& a : vlmNavCandidates(obs, config_.vlm_nav)) caption += " " + std::to_string(a.number);
+      caption += "; 0 = turn around.";
+    }
+    view = {{"role", "user"}};
+    Json parts = Json::array({{{"type", "text"}, {"text", caption}}});
     if (obs.view && !obs.view->jpeg.empty())
       parts.push_back({{"type", "image_url"},
                        {"image_url", {{"url", "data:image/jpeg;base64," + base64(obs.view->jpeg)}, {"detail", config_.image_detail}}}});
     view["content"] = parts;
     messages.push_back(view);
+    return messages;
+  }
+
+  void remember(const Json& view, const std::string& text) {
+    history_.push_back(view);
+    history_.push_back({{"role", "assistant"}, {"content", text.empty() ? std::string("(tool calls)") : text}});
+    while (history_.size() > static_cast<std::size_t>(2 * config_.history)) history_.pop_front();
+  }
+
+  // A baseline's one round: its words, parsed into what the method does with them.
+  ModulationReply runBaseline(const Observation& obs, Rng& rng) {
+    ModulationReply reply;
+    reply.requested_at_s = obs.time_s;
+    Json view;
+    const Json body{{"model", config_.model}, {"messages", conversation(obs, view)}, {"max_tokens", config_.max_tokens},
+                    {"temperature", config_.temperature}};
+    double latency = 0.0;
+    std::vector<ToolCall> calls;
+    std::string text;
+    Json assistant;
+    const std::string error = call(body, rng, latency, calls, text, assistant);
+    reply.measured_latency_s = latency;
+    Modulation m;
+    auto excerpt = [&] { return text.size() > 120 ? text.substr(0, 120) + "…" : text; };
+    if (!error.empty()) {
+      m.notes.push_back("vlm: " + error);
+    } else if (config_.method == VlmConfig::Method::kVlmNav) {
+      if (const auto k = parseVlmNavAction(text)) m = vlmNavActionModulation(*k, obs, config_.vlm_nav);
+      else m.notes.push_back("vlm_nav: the reply has no {'action': k}: \"" + excerpt() + "\"");
+    } else {
+      const auto words = parseSocialNavReply(text);
+      const auto hint = words ? socialNavHint(words->first, words->second) : std::nullopt;
+      if (hint) {
+        m.velocity_hint = hint;
+        m.goal = socialNavGoal(parseInstruction(obs.instruction), obs);
+      } else {
+        m.notes.push_back("vlm_social_nav: the reply has no \"Move DIRECTION with SPEED\": \"" + excerpt() + "\"");
+      }
+    }
+    m.text = text;
+    if (error.empty()) remember(view, text);
+    reply.modulation = std::move(m);
+    return reply;
+  }
+
+  ModulationReply run(const Observation& obs, Rng& rng) {
+    if (config_.method != VlmConfig::Method::kModulator) return runBaseline(obs, rng);
+    ModulationReply reply;
+    reply.requested_at_s = obs.time_s;
+    Modulation m;
+    dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});
+    Json view;
+    Json messages = conversation(obs, view);
     double latency = 0.0;
     std::string last_text;
     const bool use_tools = config_.protocol != VlmConfig::Protocol::kJsonText;
@@ -166,26 +262,10 @@ class Exchange {
         body["tools"] = Json::parse(ToolDispatcher::schemasJson());
         body["tool_choice"] = "auto";
       }
-      HttpResult r;
       std::vector<ToolCall> calls;
-      std::string text, error;
+      std::string text;
       Json assistant;
-      for (int attempt = 0;; ++attempt) {
-        r = transport_(body.dump());
-        latency += r.latency_s;
-        calls.clear();
-        text.clear();
-        bool quota = false;
-        if (r.status == 0) error = r.error.empty() ? "no response" : r.error;
-        else error = parseReply(r.body, r.status, calls, text, assistant, quota);
-        const bool retryable = !quota && (r.status == 429 || r.status >= 500);
-        if (error.empty() || !retryable || attempt >= config_.retries) {
-          if (quota) error += " (insufficient quota: not retried)";
-          break;
-        }
-        const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);
-        std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 30.0)));
-      }
+      const std::string error = call(body, rng, latency, calls, text, assistant);
       if (!error.empty()) {  // the fast loop keeps the last valid modulation
         Modulation failed;
         failed.notes.push_back("vlm: " + error + " (round " + std::to_string(round + 1) + ")");
@@ -205,9 +285,7 @@ class Exchange {
       if (config_.fire_and_forget || !perception_called) break;
     }
     m.text = last_text;
-    history_.push_back(view);
-    history_.push_back({{"role", "assistant"}, {"content", last_text.empty() ? std::string("(tool calls)") : last_text}});
-    while (history_.size() > static_cast<std::size_t>(2 * config_.history)) history_.pop_front();
+    remember(view, last_text);
     reply.modulation = std::move(m);
     reply.measured_latency_s = latency;
     return reply;
@@ -338,15 +416,12 @@ std::optional<ModulationReply> VlmModulator::wait() {
 
 // ------------------------------------------------------------------------------------------
 
-struct ReplayModulator::Impl {
+struct VlmRecording::Impl {
   std::vector<Json> lines;
   std::size_t next = 0;
-  std::unique_ptr<Exchange> exchange;
-  Rng rng{0};
-  std::optional<ModulationReply> ready;
 };
 
-ReplayModulator::ReplayModulator(const std::string& record_file, const VlmConfig& config) : impl_(std::make_unique<Impl>()) {
+VlmRecording::VlmRecording(const std::string& record_file) : impl_(std::make_unique<Impl>()) {
   std::ifstream in(record_file);
   if (!in) throw std::runtime_error("cannot read the recording '" + record_file + "'");
   std::string line;
@@ -358,15 +433,33 @@ ReplayModulator::ReplayModulator(const std::string& record_file, const VlmConfig
       throw std::runtime_error(record_file + ":" + std::to_string(n) + ": not a JSON line (" + e.what() + ")");
     }
   }
+}
+VlmRecording::~VlmRecording() = default;
+std::size_t VlmRecording::size() const { return impl_->lines.size(); }
+std::size_t VlmRecording::served() const { return impl_->next; }
+
+struct ReplayModulator::Impl {
+  std::shared_ptr<VlmRecording> recording;
+  std::unique_ptr<Exchange> exchange;
+  Rng rng{0};
+  std::optional<ModulationReply> ready;
+};
+
+ReplayModulator::ReplayModulator(const std::string& record_file, const VlmConfig& config)
+    : ReplayModulator(std::make_shared<VlmRecording>(record_file), config) {}
+
+ReplayModulator::ReplayModulator(std::shared_ptr<VlmRecording> recording, const VlmConfig& config) : impl_(std::make_unique<Impl>()) {
+  impl_->recording = std::move(recording);
   VlmConfig c = config;
   c.retry_base_s = 0.0;  // a replay never waits
   impl_->exchange = std::make_unique<Exchange>(c, [this](const std::string&) {
     HttpResult r;
-    if (impl_->next >= impl_->lines.size()) {
+    VlmRecording::Impl& rec = *impl_->recording->impl_;
+    if (rec.next >= rec.lines.size()) {
       r.error = "the recording has no more exchanges";
       return r;
     }
-    const Json& l = impl_->lines[impl_->next++];
+    const Json& l = rec.lines[rec.next++];
     r.status = l.value("status", 0);
     r.body = l.value("response", "");
     r.error = l.value("error", "");

@@ -351,6 +351,28 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   }
 }
 
+std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, int count, double min_range_m, double max_range_m,
+                                                 double clearance_m) {
+  std::vector<CandidateMarker> out;
+  const int W = frame.spec.width, H = frame.spec.height;
+  if (count < 1 || W < 1 || frame.depth.size() != static_cast<std::size_t>(W) * static_cast<std::size_t>(H)) return out;
+  const double f = frame.focal();
+  for (int k = 1; k <= count; ++k) {
+    const double bearing = 0.5 * frame.spec.fov_rad - (k - 0.5) * frame.spec.fov_rad / count;
+    const int u = std::clamp(static_cast<int>(std::floor(0.5 * W - f * std::tan(bearing))), 0, W - 1);
+    double nearest = std::numeric_limits<double>::infinity();  // forward depth of the nearest obstacle in the column
+    for (int v = 0; v < H; ++v) {
+      const std::size_t i = frame.index(u, v);
+      const std::int32_t id = frame.instance[i];
+      if (id == instance::kNone || id == instance::kFloor || (id >= instance::kRegionBase && id < instance::kSignBase)) continue;
+      nearest = std::min(nearest, static_cast<double>(frame.depth[i]));
+    }
+    const double range = std::min(max_range_m, nearest / std::cos(bearing) - clearance_m);
+    if (range >= min_range_m) out.push_back({k, range, bearing});
+  }
+  return out;
+}
+
 Image drawCandidateMarkers(const CameraFrame& frame, std::span<const CandidateMarker> markers) {
   Image img = frame.image;
   const Font& font = Font::standard();

@@ -381,11 +381,17 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.params = &controller.params();
       CameraFrame frame;
       renderer->renderCamera(world, config.camera, frame);
-      if (config.encode_view) {
+      if (config.fast_loop == FastLoop::kWaypointTracker) {
+        const VlmNavCandidates& c = config.vlm_nav_candidates;
+        obs.candidates = navigableCandidates(frame, c.count, c.min_range, c.max_range, c.clearance);
+      }
+      if (config.encode_view || config.keep_views) {
         auto view = std::make_shared<ViewImage>();
         view->width = frame.spec.width;
         view->height = frame.spec.height;
-        view->jpeg = encodeJpeg(frame.image, config.view_jpeg_quality);
+        view->jpeg = encodeJpeg(obs.candidates.empty() ? frame.image : drawCandidateMarkers(frame, obs.candidates),
+                                config.view_jpeg_quality);
+        if (config.keep_views) result.views.push_back({t, view->jpeg});
         obs.view = std::move(view);
       }
       request_tools = std::make_unique<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(),
@@ -397,6 +403,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       if (config.clock == Clock::kRealtime) {
         realtime_outstanding = true;
       } else if (auto reply = modulator->wait()) {
+        if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
         const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
                                                                                            : config.latency.seconds;
         pending.emplace_back(reply->requested_at_s + latency, std::move(*reply));
@@ -412,6 +419,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       if (config.clock == Clock::kRealtime && realtime_outstanding) {
         if (auto reply = modulator->poll()) {  // it lands when it lands
           realtime_outstanding = false;
+          if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
           pending.emplace_back(t, std::move(*reply));
         }
       }

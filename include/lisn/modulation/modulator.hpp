@@ -122,6 +122,14 @@ struct ViewImage {
   std::vector<std::uint8_t> jpeg;  ///< JPEG bytes
 };
 
+/// A numbered candidate action drawn on the view (VLM-Nav): a ray on the navigable floor, r
+/// metres at bearing θ (rad, left positive) from the robot. Number 0 (turn around) is implicit.
+struct CandidateAction {
+  int number = 0;
+  double range_m = 1.0;
+  double bearing_rad = 0.0;
+};
+
 /// What the slow loop sees at a request. The pointers, when set, stay valid until the
 /// request's reply has been collected.
 struct Observation {
@@ -132,6 +140,7 @@ struct Observation {
   std::optional<Vec2> given_goal;            ///< the task's navigation goal, when every method is given it
   PerceptionTools* perception = nullptr;
   std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
+  std::vector<CandidateAction> candidates;   ///< VLM-Nav's numbered actions, as drawn on the view
 };
 
 /// A modulator's answer to one request.

@@ -13,6 +13,7 @@
 /// The API key is read from an environment variable and never printed, logged, recorded or
 /// put in an error message.
 
+#include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/modulation/tools.hpp"
 
@@ -22,6 +23,11 @@
 namespace lisn {
 
 struct VlmConfig {
+  /// What the model is asked: LISN's tool calls (the modulator), or one of the baselines'
+  /// answers — VLM-Nav's `{'action': k}` over the numbered view, VLM-Social-Nav's
+  /// "Move DIRECTION with SPEED". The baselines send no tools and take one round.
+  enum class Method : std::uint8_t { kModulator, kVlmNav, kVlmSocialNav } method = Method::kModulator;
+  VlmNavCandidates vlm_nav{};      ///< the rays VLM-Nav's numbers mean when the view has none
   std::string endpoint;            ///< base URL, http or https, e.g. "http://127.0.0.1:8000/v1"
   std::string model;               ///< e.g. "gpt-4o"
   std::string api_key_env;         ///< the environment variable holding the key; empty: no key
@@ -35,7 +41,7 @@ struct VlmConfig {
   bool fire_and_forget = false;    ///< LISN's single round: tool results are never sent back
   int history = 4;                 ///< earlier view/answer pairs kept in the conversation
   enum class Protocol { kAuto, kTools, kJsonText } protocol = Protocol::kAuto;  ///< native tool calls or JSON in the text
-  std::string system_prompt_file;  ///< default: tasks/prompts/modulator.md of the LISN tasks
+  std::string system_prompt_file;  ///< default: tasks/prompts/<modulator|vlm_nav|vlm_social_nav>.md
   std::string record_file;         ///< when set, every exchange is appended here (JSON Lines)
   std::uint64_t seed = 0;          ///< retry jitter
   SafetyEnvelope envelope{};
@@ -59,10 +65,28 @@ class VlmModulator final : public Modulator {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Serves the responses of a recording (VlmConfig::record_file) in order, through the same
-/// parsing and tool dispatch; the recorded latency becomes the measured latency.
+/// A recording (VlmConfig::record_file) loaded for replay: its exchanges and a cursor that
+/// every ReplayModulator sharing it advances, so that the episodes of a run, each with its own
+/// modulator, are served the exchanges in the order they were recorded.
+class VlmRecording {
+ public:
+  /// Throws std::runtime_error naming the file (and the line) when it cannot be read.
+  explicit VlmRecording(const std::string& record_file);
+  ~VlmRecording();
+  [[nodiscard]] std::size_t size() const;
+  [[nodiscard]] std::size_t served() const;
+
+ private:
+  friend class ReplayModulator;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Serves the responses of a recording in order, through the same parsing and tool dispatch
+/// as the live client (with `config.method`); the recorded latency becomes the measured one.
 class ReplayModulator final : public Modulator {
  public:
+  ReplayModulator(std::shared_ptr<VlmRecording> recording, const VlmConfig& config = {});
   /// Throws std::runtime_error naming the file when it cannot be read.
   explicit ReplayModulator(const std::string& record_file, const VlmConfig& config = {});
   ~ReplayModulator() override;

@@ -11,6 +11,7 @@
 #include "lisn/core/costmap.hpp"
 #include "lisn/core/metrics.hpp"
 #include "lisn/core/planner.hpp"
+#include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/sim/camera.hpp"
 #include "lisn/sim/perception.hpp"
@@ -66,6 +67,16 @@ struct EpisodeConfig {
   PerceptionNoise perception_noise{};
   bool encode_view = false;               ///< also JPEG-encode the view (a VLM needs it; rules do not)
   int view_jpeg_quality = 85;
+  bool keep_views = false;                ///< keep each request's view, as sent, in EpisodeResult::views
+  /// VLM-Nav's numbered rays, drawn on the view and given in Observation::candidates when the
+  /// fast loop is the waypoint tracker.
+  VlmNavCandidates vlm_nav_candidates{};
+};
+
+/// A slow-loop request's view as the modulator got it (with VLM-Nav's markers when drawn).
+struct RequestView {
+  double t = 0.0;
+  std::vector<std::uint8_t> jpeg;
 };
 
 /// A modulation as it happened.
@@ -91,6 +102,7 @@ struct EpisodeTiming {
   double control_step_mean_us = 0.0;
   double control_step_p99_us = 0.0;
   std::size_t control_steps = 0;
+  std::vector<double> slow_loop_latency_s;  ///< the measured wall latency of each reply that had one
 };
 
 struct EpisodeResult {
@@ -111,6 +123,7 @@ struct EpisodeResult {
   std::string end_reason;         ///< "goal_reached", "timeout", "collisions"
   double sim_time_s = 0.0;
   EpisodeTiming timing;
+  std::vector<RequestView> views;  ///< with EpisodeConfig::keep_views
 };
 
 /// Runs one episode of `task`'s scenario `scenario_index` (0-based), repeat `repeat`, with
