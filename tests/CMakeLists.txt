@@ -42,3 +42,7 @@ set_tests_properties(consumer_find_package PROPERTIES FIXTURES_REQUIRED lisn_ins
 # lisn_bench end to end.
 add_test(NAME lisn_bench_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:lisn_bench>)
 set_tests_properties(lisn_bench_cli PROPERTIES TIMEOUT 600)
+# Results that no optimisation may change (tests/golden_test.sh says how to regenerate them).
+add_test(NAME golden_results COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/golden_test.sh $<TARGET_FILE:lisn_bench>
+                                     ${CMAKE_CURRENT_SOURCE_DIR}/golden)
+set_tests_properties(golden_results PROPERTIES TIMEOUT 900)
