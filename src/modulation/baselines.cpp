@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <regex>
 #include <cstdio>
 #include <vector>
 
@@ -60,11 +59,55 @@ std::vector<CandidateAction> vlmNavCandidates(const Observation& obs, const VlmN
   return rays;
 }
 
+namespace {
+
+// Hand-written scanners: std::regex is slow and trips GCC 12's -Wmaybe-uninitialized under
+// the sanitizers.
+std::string lowered(std::string_view text) {
+  std::string out(text);
+  for (char& ch : out) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return out;
+}
+
+bool isSpace(char ch) { return std::isspace(static_cast<unsigned char>(ch)) != 0; }
+
+// Skips spaces from `i`; then, if `word`'s words follow (any run of spaces between them),
+// moves past them and returns true.
+bool takeWords(const std::string& s, std::size_t& i, std::string_view word) {
+  std::size_t j = i;
+  while (j < s.size() && isSpace(s[j])) ++j;
+  for (std::size_t k = 0; k < word.size(); ++k) {
+    if (word[k] == ' ') {
+      if (j >= s.size() || !isSpace(s[j])) return false;
+      while (j < s.size() && isSpace(s[j])) ++j;
+      continue;
+    }
+    if (j >= s.size() || s[j] != word[k]) return false;
+    ++j;
+  }
+  i = j;
+  return true;
+}
+
+}  // namespace
+
 std::optional<int> parseVlmNavAction(std::string_view text) {
-  static const std::regex kAction(R"re(['"]?action['"]?\s*[:=]\s*['"]?(-?\d{1,6}))re", std::regex::icase);
-  std::match_results<std::string_view::const_iterator> m;
-  if (!std::regex_search(text.begin(), text.end(), m, kAction)) return std::nullopt;
-  return std::stoi(m[1].str());
+  const std::string s = lowered(text);
+  for (std::size_t at = s.find("action"); at != std::string::npos; at = s.find("action", at + 1)) {
+    std::size_t i = at + 6;
+    if (i < s.size() && (s[i] == '\'' || s[i] == '"')) ++i;
+    while (i < s.size() && isSpace(s[i])) ++i;
+    if (i >= s.size() || (s[i] != ':' && s[i] != '=')) continue;
+    ++i;
+    while (i < s.size() && isSpace(s[i])) ++i;
+    if (i < s.size() && (s[i] == '\'' || s[i] == '"')) ++i;
+    const bool negative = i < s.size() && s[i] == '-';
+    if (negative) ++i;
+    int value = 0, digits = 0;
+    while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i])) && digits < 6) value = 10 * value + (s[i++] - '0'), ++digits;
+    if (digits > 0) return negative ? -value : value;
+  }
+  return std::nullopt;
 }
 
 Modulation vlmNavActionModulation(int k, const Observation& obs, const VlmNavCandidates& c) {
@@ -111,25 +154,23 @@ Modulation VlmNavRules::compute(const Observation& obs) {
 }
 
 std::optional<std::pair<std::string, std::string>> parseSocialNavReply(std::string_view text) {
-  static const std::regex kMove(R"re(move\s+(left|straight|right)\s+with\s+(slow\s+down|constant|speed\s+up|stop))re",
-                                std::regex::icase);
-  std::match_results<std::string_view::const_iterator> m;
-  if (!std::regex_search(text.begin(), text.end(), m, kMove)) return std::nullopt;
-  auto words = [](std::string w) {
-    std::string out;
-    bool space = false;
-    for (const char ch : w) {
-      if (std::isspace(static_cast<unsigned char>(ch))) {
-        space = true;
-        continue;
+  static constexpr std::string_view kDirections[] = {"left", "straight", "right"};
+  static constexpr std::string_view kSpeeds[] = {"slow down", "constant", "speed up", "stop"};
+  const std::string s = lowered(text);
+  for (std::size_t at = s.find("move"); at != std::string::npos; at = s.find("move", at + 1)) {
+    std::size_t i = at + 4;
+    if (i >= s.size() || !isSpace(s[i])) continue;
+    for (std::string_view d : kDirections) {
+      std::size_t j = i;
+      if (!takeWords(s, j, d) || !takeWords(s, j, "with")) continue;
+      if (j >= s.size() || !isSpace(s[j])) continue;
+      for (std::string_view v : kSpeeds) {
+        std::size_t k = j;
+        if (takeWords(s, k, v)) return std::make_pair(std::string(d), std::string(v));
       }
-      if (space && !out.empty()) out += ' ';
-      space = false;
-      out += static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
     }
-    return out;
-  };
-  return std::make_pair(words(m[1].str()), words(m[2].str()));
+  }
+  return std::nullopt;
 }
 
 std::optional<Vec2> socialNavGoal(const InstructionIntent& intent, const Observation& obs, std::string* what) {

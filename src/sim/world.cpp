@@ -18,6 +18,7 @@
 #include <stdexcept>
 
 #include "lisn/core/random.hpp"
+#include "ray_index.hpp"
 
 namespace lisn::sim {
 namespace {
@@ -68,6 +69,11 @@ struct World::Impl : public b2ContactListener {
   // Static segments (walls and object outlines) for the pedestrians' obstacle force.
   std::vector<std::pair<Vec2, Vec2>> segments;
   std::vector<std::string> static_names;  // by static index: wall or object name
+
+  // Ray casts (LiDAR, castRay, lineOfSight): the static fixtures indexed once, the moving
+  // ones (dynamic objects, pedestrians; never the robot) tested against their boxes.
+  mutable detail::RayIndex static_rays;
+  mutable std::vector<std::pair<b2Fixture*, b2AABB>> moving;
 
   std::vector<CollisionEvent> collisions;
   std::vector<std::pair<std::uintptr_t, int>> touching;  // other fixture tag → contact count
@@ -209,6 +215,11 @@ struct World::Impl : public b2ContactListener {
     }
     for (std::size_t i = 0; i < pedestrians.size(); ++i) pedestrians[i].spec = &pedestrian_specs[i];
     agents.reserve(pedestrians.size() + 1);
+    std::vector<b2Fixture*> statics;
+    for (b2Fixture* f = static_body->GetFixtureList(); f; f = f->GetNext()) statics.push_back(f);
+    static_rays.build(std::move(statics));
+    for (b2Body* b : object_bodies) moving.emplace_back(b->GetFixtureList(), b2AABB{});
+    for (b2Body* b : pedestrian_bodies) moving.emplace_back(b->GetFixtureList(), b2AABB{});
   }
 
   // The next waypoint index after `current` under `mode` (the state's flags updated).
@@ -372,23 +383,32 @@ struct World::Impl : public b2ContactListener {
     }
   }
 
-  struct ClosestHit : public b2RayCastCallback {
-    bool include_people = true;
-    float fraction = 1.0f;
-    float ReportFixture(b2Fixture* fixture, const b2Vec2&, const b2Vec2&, float f) override {
-      const Tag tag = tagOf(fixture->GetUserData().pointer);
-      if (tag == Tag::kRobot || (tag == Tag::kPedestrian && !include_people)) return -1.0f;
-      fraction = f;
-      return f;  // clip: Box2D keeps looking for closer hits
-    }
-  };
+  // The moving fixtures' boxes, as they are now (once per scan, not per beam).
+  void refreshMovingBoxes() const {
+    for (auto& [f, box] : moving) box = detail::RayIndex::box(f);
+  }
 
-  double castRay(const Vec2& from, double angle, double max_range, bool include_people) const {
-    ClosestHit hit;
-    hit.include_people = include_people;
+  // b2World::RayCast's closest hit, bit for bit (ray_index.hpp says why): the least fraction
+  // over the static fixtures and the moving ones the ray may touch; 1 when nothing is hit.
+  float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people) const {
+    float best = static_rays.closestStatic(p1, p2);
+    for (const auto& [f, box] : moving) {
+      if (!include_people && tagOf(f->GetUserData().pointer) == Tag::kPedestrian) continue;
+      if (!detail::RayIndex::mayHit(box, p1, p2)) continue;
+      b2RayCastInput in;
+      in.p1 = p1;
+      in.p2 = p2;
+      in.maxFraction = 1.0f;
+      b2RayCastOutput out;
+      if (f->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
+    }
+    return best;
+  }
+
+  double castRay(const Vec2& from, double angle, double max_range, bool include_people, bool boxes_fresh = false) const {
+    if (!boxes_fresh) refreshMovingBoxes();
     const Vec2 to = from + max_range * unitFromAngle(angle);
-    const_cast<b2World&>(world).RayCast(&hit, toB2(from), toB2(to));
-    return static_cast<double>(hit.fraction) * max_range;
+    return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people)) * max_range;
   }
 };
 
@@ -426,16 +446,7 @@ double World::castRay(const Vec2& from, double angle, double max_range, bool inc
 bool World::lineOfSight(const Vec2& a, const Vec2& b) const {
   const double len = (b - a).norm();
   if (len < 1e-9) return true;
-  struct StaticOnly : public b2RayCastCallback {
-    bool blocked = false;
-    float ReportFixture(b2Fixture* fixture, const b2Vec2&, const b2Vec2&, float) override {
-      if (tagOf(fixture->GetUserData().pointer) != Tag::kStatic) return -1.0f;
-      blocked = true;
-      return 0.0f;
-    }
-  } cb;
-  const_cast<b2World&>(impl_->world).RayCast(&cb, toB2(a), toB2(b));
-  return !cb.blocked;
+  return !impl_->static_rays.anyStatic(toB2(a), toB2(b));
 }
 
 void World::scan(LidarScan& out) {
@@ -447,9 +458,10 @@ void World::scan(LidarScan& out) {
   out.ranges.resize(static_cast<std::size_t>(l.beams));
   const double step = l.beams > 1 ? l.fov_rad / (l.beams - 1) : 0.0;
   const double first = r.pose.yaw - (l.beams > 1 ? l.fov_rad / 2.0 : 0.0);
+  impl_->refreshMovingBoxes();
   for (int i = 0; i < l.beams; ++i) {
     const double angle = first + step * i;
-    double range = impl_->castRay(r.pose.position, angle, l.range_m, true);
+    double range = impl_->castRay(r.pose.position, angle, l.range_m, true, true);
     // Draws are made for every beam, hit or not, so the noise sequence never depends on the scene.
     const double noise = l.noise_sd_m > 0.0 ? impl_->rng.normal(0.0, l.noise_sd_m) : 0.0;
     const bool dropped = l.dropout > 0.0 && impl_->rng.bernoulli(l.dropout);

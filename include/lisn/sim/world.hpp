@@ -108,7 +108,9 @@ class World {
   /// Robot contacts currently touching.
   [[nodiscard]] int activeContacts() const;
 
-  /// Casts the LiDAR from the robot's pose into `out` (reusing its storage).
+  /// Casts the LiDAR from the robot's pose into `out` (reusing its storage). The ray queries
+  /// give exactly what b2World::RayCast gives, through a faster broad phase; they reuse
+  /// scratch, so one World is queried by one thread at a time (each episode has its own).
   void scan(LidarScan& out);
   /// The nearest hit of a ray against walls, objects, dynamic objects and (optionally)
   /// pedestrians, within max_range (returns max_range when nothing is hit).
