@@ -279,3 +279,56 @@ TEST_CASE("bad geometry is rejected", "[core][costmap]") {
   CHECK_THROWS_AS(LayeredCostmap(GridGeometry{0.1, Vec2(0, 0), 0, 10}, {}), std::invalid_argument);
   CHECK_THROWS_AS(LayeredCostmap(tenByTen(), {}, {.inscribed_radius = 1.0, .inflation_radius = 0.5}), std::invalid_argument);
 }
+
+TEST_CASE("obstacle layer equals a reference that walks every beam", "[core][costmap]") {
+  // The layer skips beams that pass near no mark; a plain reference walks them all. Moving
+  // sensor, moving "people" at every distance (some next to the sensor), misses, 720 beams.
+  const GridGeometry g = tenByTen();
+  LayeredCostmap map(g, {});
+  const lisn::ObstacleParams params{};
+  std::vector<std::uint8_t> ref(static_cast<std::size_t>(g.width * g.height), cost::kFree);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Vec2> scan(720);
+  std::vector<Vec2> people{Vec2(3, 3), Vec2(6, 6), Vec2(5, 2), Vec2(2, 7)};
+  std::size_t differences = 0, marked = 0;
+  for (int step = 0; step < 60; ++step) {
+    const Vec2 sensor(3.0 + 4.0 * u(rng), 3.0 + 4.0 * u(rng));
+    for (Vec2& p : people) p = (p + Vec2(u(rng) - 0.5, u(rng) - 0.5)).cwiseMax(Vec2(0.5, 0.5)).cwiseMin(Vec2(9.5, 9.5));
+    for (int k = 0; k < 720; ++k) {
+      const double a = -lisn::kPi + k * lisn::kPi / 360.0;
+      const Vec2 dir(std::cos(a), std::sin(a));
+      double range = 30.0;  // a miss
+      for (const Vec2& p : people) {  // the first person (radius 0.25) along the beam
+        const double along = (p - sensor).dot(dir), off = std::abs(dir.x() * (p - sensor).y() - dir.y() * (p - sensor).x());
+        if (along > 0 && off < 0.25) range = std::min(range, along - std::sqrt(0.0625 - off * off));
+      }
+      if (range == 30.0 && u(rng) < 0.5) range = 2.0 + 6.0 * u(rng);  // some far returns
+      scan[static_cast<std::size_t>(k)] = sensor + range * dir;
+    }
+    map.updateScan(sensor, scan, 30.0);
+    // The reference: clear along every beam (not its own hit cell), then mark.
+    for (const Vec2& p : scan) {
+      const Vec2 d = p - sensor;
+      const double len = d.norm();
+      const bool hit = len < 30.0 - 1e-6;
+      const Vec2 end = sensor + d * (std::min(len, params.raytrace_max_range) / len);
+      const Cell hit_cell = g.cellOf(p);
+      lisn::forEachCellOnSegment(g, sensor, end, [&](Cell c) {
+        if (g.contains(c) && !(hit && c == hit_cell)) ref[g.index(c)] = cost::kFree;
+      });
+    }
+    for (const Vec2& p : scan) {
+      const double len = (p - sensor).norm();
+      if (len >= 30.0 - 1e-6 || len > params.obstacle_max_range) continue;
+      if (const auto c = g.worldToCell(p)) ref[g.index(*c)] = cost::kLethal;
+    }
+    for (int y = 0; y < g.height; ++y)
+      for (int x = 0; x < g.width; ++x) {
+        differences += map.obstacleCost({x, y}) != ref[g.index({x, y})];
+        marked += ref[g.index({x, y})] == cost::kLethal;
+      }
+  }
+  CHECK(marked > 1000);  // the comparison saw marks, not an empty grid
+  CHECK(differences == 0);
+}

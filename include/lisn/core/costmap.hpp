@@ -418,12 +418,17 @@ class LayeredCostmap {
     ++generation_;
     touched_.clear();
     const double hit_limit = sensor_range - 1e-6;
+    markBeamsNearMarks(origin);
     for (const Vec2& p : points) {
       const Vec2 d = p - origin;
       const double len = d.norm();
       if (!std::isfinite(len) || len <= 0.0) continue;
       const bool hit = len < hit_limit;
       const double clear_len = std::min(len, obstacle_params_.raytrace_max_range);
+      // Clearing changes only marked cells: a beam that passes near none is skipped (the
+      // cells it would visit are all free already, so nothing, not even the order of
+      // changes, differs from walking it).
+      if (!mayClear(d, clear_len)) continue;
       const Vec2 end = origin + d * (clear_len / len);
       const Cell hit_cell = g_.cellOf(p);
       forEachCellOnSegment(g_, origin, end, [&](Cell c) {
@@ -557,6 +562,51 @@ class LayeredCostmap {
     }
   }
 
+  // Which beam directions pass near a LiDAR mark, and from how far on: every mark's 3×3-cell
+  // block (a traversal strays at most one cell from its segment, at corners) as an interval of
+  // angle bins seen from the origin, one bin of slack on each side, with the block's nearest
+  // distance less a cell. All directions when a block is next to the origin.
+  static constexpr int kAngleBins = 2048;
+  void markBeamsNearMarks(const Vec2& origin) {
+    near_all_ = false;
+    bin_near_.assign(kAngleBins, std::numeric_limits<double>::infinity());
+    const double res = g_.resolution;
+    for (const std::uint32_t li : lethal_cells_) {
+      const Cell c = g_.cellAt(li);
+      const Vec2 lo = g_.origin + Vec2((c.x - 1) * res, (c.y - 1) * res), hi = lo + Vec2(3 * res, 3 * res);
+      const Vec2 nearest = origin.cwiseMax(lo).cwiseMin(hi);
+      const double dist = (nearest - origin).norm();
+      if (dist < 2.0 * res) {
+        near_all_ = true;
+        return;
+      }
+      const Vec2 mid = 0.5 * (lo + hi) - origin;
+      const double centre = std::atan2(mid.y(), mid.x());
+      double a0 = 0.0, a1 = 0.0;
+      for (const Vec2& corner : {lo, hi, Vec2(lo.x(), hi.y()), Vec2(hi.x(), lo.y())}) {
+        const Vec2 r = corner - origin;
+        const double a = wrapAngle(std::atan2(r.y(), r.x()) - centre);
+        a0 = std::min(a0, a);
+        a1 = std::max(a1, a);
+      }
+      // Bins from the first corner's less one to the last corner's plus one (the interval is
+      // narrower than π: the block does not contain the origin).
+      const int first = angleBin(centre + a0);
+      const int span = (angleBin(centre + a1) - first + kAngleBins) % kAngleBins;
+      for (int b = first - 1; b <= first + span + 1; ++b) {
+        double& near = bin_near_[static_cast<std::size_t>((b % kAngleBins + kAngleBins) % kAngleBins)];
+        near = std::min(near, dist - res);
+      }
+    }
+  }
+  static int angleBin(double angle) {
+    const double u = (angle + kPi) / (2.0 * kPi);
+    return (static_cast<int>(std::floor(u * kAngleBins)) % kAngleBins + kAngleBins) % kAngleBins;
+  }
+  [[nodiscard]] bool mayClear(const Vec2& d, double clear_len) const {
+    return near_all_ || bin_near_[static_cast<std::size_t>(angleBin(std::atan2(d.y(), d.x())))] <= clear_len;
+  }
+
   // Inflation of LiDAR-lethal cells inside `box`: cleared, then stamped by max from every
   // LiDAR-lethal cell within reach (order-independent, so the list's order does not matter).
   void refreshDynamicInflation(const CellBounds& box) {
@@ -588,6 +638,8 @@ class LayeredCostmap {
   std::uint32_t generation_ = 0;
   std::vector<Touched> touched_;
   std::vector<std::uint32_t> lethal_cells_;
+  std::vector<double> bin_near_;  // per angle bin: the nearest LiDAR mark's block, m
+  bool near_all_ = false;
   std::vector<std::int32_t> lethal_slot_;
   DirtyBoxes obstacle_dirty_, pending_;
   SocialLayer social_;
