@@ -231,6 +231,7 @@ struct Job {
   std::string method;
   std::size_t scenario;
   int repeat;
+  const Renderer* renderer;  // the task's, shared by its episodes (null for sfm)
 };
 
 struct Done {
@@ -240,6 +241,7 @@ struct Done {
 
 EpisodeResult runJob(const Job& j, const Options& o) {
   EpisodeConfig cfg;
+  cfg.renderer = j.renderer;
   cfg.max_time_s = o.max_time;
   if (o.realtime) cfg.clock = Clock::kRealtime;
   cfg.keep_views = o.views;
@@ -589,8 +591,13 @@ int main(int argc, char** argv) {
         return 2;
       }
     }
+    // One renderer per task, built once: its floor raster is the costly part of a view.
+    std::vector<std::unique_ptr<Renderer>> renderers;
+    const bool any_slow_loop = std::any_of(o.methods.begin(), o.methods.end(), [](const std::string& m) { return m != "sfm"; });
+    for (const Task& task : tasks) renderers.push_back(any_slow_loop ? std::make_unique<Renderer>(task.scene) : nullptr);
     std::vector<Job> jobs;
-    for (const Task& task : tasks) {
+    for (std::size_t ti = 0; ti < tasks.size(); ++ti) {
+      const Task& task = tasks[ti];
       if (o.scenario && *o.scenario > static_cast<int>(task.scenarios.size())) {
         std::fprintf(stderr, "lisn_bench: --scenario %d: task '%s' has scenarios 1..%zu\n", *o.scenario, task.name.c_str(),
                      task.scenarios.size());
@@ -599,7 +606,8 @@ int main(int argc, char** argv) {
       for (const std::string& m : o.methods)
         for (std::size_t s = 0; s < task.scenarios.size(); ++s) {
           if (o.scenario && static_cast<int>(s) + 1 != *o.scenario) continue;
-          for (int r = 0; r < o.repeats.value_or(task.repeats); ++r) jobs.push_back({&task, m, s, r});
+          for (int r = 0; r < o.repeats.value_or(task.repeats); ++r)
+            jobs.push_back({&task, m, s, r, m == "sfm" ? nullptr : renderers[ti].get()});
         }
     }
     // Sharding: interleaved, so each shard gets a fair mix; the merge restores the order.

@@ -220,6 +220,7 @@ struct Renderer::Impl {
 
 Renderer::Renderer(const Scene& scene) : impl_(std::make_unique<Impl>(scene)) {}
 Renderer::~Renderer() = default;
+const Scene& Renderer::scene() const { return impl_->scene; }
 
 Rgb Renderer::floorColor(const Vec2& p, int* region) const { return impl_->floorAt(p, region); }
 

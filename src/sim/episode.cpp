@@ -202,10 +202,16 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   std::vector<std::string> region_labels;  // region mark id − 1 → label: a label is marked once
 
   // What the slow loop sees: built only when there is a slow loop.
-  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Renderer> own_renderer;
+  const Renderer* renderer = config.renderer;
   std::unique_ptr<Perception> perception;
+  if (renderer && &renderer->scene() != &scene)
+    throw std::invalid_argument("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
   if (modulator) {
-    renderer = std::make_unique<Renderer>(scene);
+    if (!renderer) {
+      own_renderer = std::make_unique<Renderer>(scene);
+      renderer = own_renderer.get();
+    }
     perception = std::make_unique<Perception>(scene, config.perception_noise, deriveSeed({result.episode_seed, 0x9e5c}));
   }
   std::unique_ptr<SnapshotPerceptionTools> request_tools;

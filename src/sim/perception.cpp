@@ -79,15 +79,25 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
   };
   std::map<std::int32_t, Stats> seen;
   const int W = frame.spec.width, H = frame.spec.height;
+  // CameraFrame::pixelToWorld's arithmetic with its per-frame constants hoisted (the same
+  // values, bit for bit), and the last instance's statistics kept at hand: runs of one id are
+  // the rule along a row.
+  const double focal = frame.focal(), half_width = 0.5 * frame.spec.width;
+  const double cos_yaw = std::cos(frame.pose.yaw), sin_yaw = std::sin(frame.pose.yaw);
+  std::int32_t last_id = instance::kNone;
+  Stats* last = nullptr;
   for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u) {
       const std::size_t i = frame.index(u, v);
       const std::int32_t id = frame.instance[i];
       if (id == instance::kNone || id == instance::kWall || id == instance::kFloor) continue;
-      Stats& s = seen[id];
+      if (id != last_id || !last) last = &seen[id], last_id = id;
+      Stats& s = *last;
       ++s.pixels;
       s.x0 = std::min(s.x0, u), s.y0 = std::min(s.y0, v), s.x1 = std::max(s.x1, u), s.y1 = std::max(s.y1, v);
-      s.world_sum += frame.pixelToWorld(u + 0.5, frame.depth[i]);
+      const double depth = frame.depth[i];
+      const double lateral = depth * (half_width - (u + 0.5)) / focal;
+      s.world_sum += frame.pose.position + Vec2(cos_yaw * depth - sin_yaw * lateral, sin_yaw * depth + cos_yaw * lateral);
     }
 
   std::vector<Detection> out;

@@ -93,7 +93,10 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// Renders the robot's view in `world` into `out` (reusing its storage).
+  /// The scene it draws (by reference: the Scene must outlive the Renderer).
+  [[nodiscard]] const Scene& scene() const;
+  /// Renders the robot's view in `world` into `out` (reusing its storage). Const and free of
+  /// hidden state: one Renderer may serve many episodes and threads at once.
   void renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out) const;
   /// The map from above, the robot, people with names, optional path and costmap.
   [[nodiscard]] Image renderTopDown(const World& world, const TopDownOptions& options = {}) const;

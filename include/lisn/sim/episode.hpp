@@ -64,6 +64,10 @@ struct EpisodeConfig {
   std::optional<bool> use_scenario_goal;
   std::optional<double> max_time_s;       ///< overrides the task's timeout (tests, short runs)
   CameraSpec camera{};                    ///< the view rendered for each slow-loop request
+  /// A Renderer of the task's own Scene object to reuse (building one rasterises the floor,
+  /// which is costly); one is built for the episode when unset. It may be shared by episodes
+  /// running at once. runEpisode throws std::invalid_argument when it draws another Scene.
+  const Renderer* renderer = nullptr;
   PerceptionNoise perception_noise{};
   bool encode_view = false;               ///< also JPEG-encode the view (a VLM needs it; rules do not)
   int view_jpeg_quality = 85;
