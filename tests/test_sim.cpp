@@ -2,6 +2,7 @@
 // The simulator's parts on small hand-made scenes: ray casts, visibility, pedestrians and
 // their routes, contacts, the robot's limits; then episodes: determinism (also across
 // threads), modulation timing, and one plain-SFM scenario per LISN task.
+#include "lisn/core/random.hpp"
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
@@ -9,6 +10,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <thread>
 
 using Catch::Matchers::WithinAbs;
@@ -259,5 +261,47 @@ TEST_CASE("every task's scenarios run to an end with the plain SFM fast loop", "
       CHECK(std::isfinite(r.metrics.path_smoothness));
       CHECK(r.metrics.path_length_m > 0.5);  // it moved
     }
+  }
+}
+
+TEST_CASE("pedestrian social range: a neighbour grid that changes nothing within range", "[sim]") {
+  // A crowd of 60 with routes and two groups, in the open box: a range beyond every distance
+  // gives, through the grid, exactly what all pairs give; a 5 m range gives something else.
+  const Scene scene = testing::boxScene();
+  std::vector<PedestrianSpec> crowd;
+  lisn::Rng rng(3);
+  for (int i = 0; i < 60; ++i) {
+    const Vec2 a(rng.uniform(-9, 4), rng.uniform(-9, 9)), b(rng.uniform(-9, 4), rng.uniform(-9, 9));
+    PedestrianSpec p = walker("Visitor_" + std::to_string(i + 1), a, {{b, 0.5, 0.0}, {a, 0.5, 0.0}}, RouteMode::kLoop);
+    p.group = i < 6 ? i % 2 : -1;
+    crowd.push_back(p);
+  }
+  auto run = [&](double range) {
+    WorldConfig cfg;
+    cfg.pedestrian_social_range_m = range;
+    World w(scene, {Vec2(-9.5, -9.5), 0.0}, crowd, cfg, 1);
+    for (int k = 0; k < 150; ++k) w.step();
+    std::vector<Vec2> out;
+    for (const PedestrianState& p : w.pedestrians()) out.push_back(p.position);
+    return out;
+  };
+  const auto all_pairs = run(std::numeric_limits<double>::infinity());
+  const auto grid_everything = run(100.0);
+  const auto grid_5m = run(5.0);
+  REQUIRE(all_pairs.size() == 60);
+  CHECK(all_pairs == grid_everything);  // bit for bit
+  CHECK(all_pairs != grid_5m);
+
+  // Two people standing 6 m apart: with a 5 m range neither moves; with all pairs both do.
+  const std::vector<PedestrianSpec> two{walker("Visitor_1", Vec2(-6, 0), {}, RouteMode::kLoop),
+                                        walker("Visitor_2", Vec2(0, 0), {}, RouteMode::kLoop)};
+  for (const double range : {5.0, std::numeric_limits<double>::infinity()}) {
+    WorldConfig cfg;
+    cfg.pedestrian_social_range_m = range;
+    World w(scene, {Vec2(-9, 9), 0.0}, two, cfg, 1);
+    w.step();
+    const double speed = w.pedestrians()[0].velocity.norm();
+    if (std::isfinite(range)) CHECK(speed == 0.0);
+    else CHECK(speed > 0.0);
   }
 }

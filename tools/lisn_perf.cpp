@@ -7,6 +7,7 @@
 #include <lisn/core/random.hpp>
 #include <lisn/core/sfm_controller.hpp>
 #include <lisn/modulation/rules.hpp>
+#include <lisn/sim/camera.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
 #include <lisn/sim/world.hpp>
@@ -156,16 +157,25 @@ int main(int argc, char** argv) {
   row("  SFM controller (20 people, 720 points)", s_control, "us");
   row("A* replan, hospital corner to corner", replan, "ms");
 
-  // 3. Real-time factor per task (scenario 1, repeat 0, modulator with rules, one thread).
+  // 3. Real-time factor per task: every scenario (repeat 0), the modulator with rules, one
+  // thread, one Renderer per task as lisn_bench shares it.
   Json rtf = Json::object();
   for (const char* name : kLisnTasks) {
     const Task task = findTask(name);
+    const Renderer renderer(task.scene);
+    EpisodeConfig cfg;
+    cfg.renderer = &renderer;
     Figure f;
     for (int rep = 0; rep < (quick ? 1 : 3); ++rep) {
-      RuleBasedModulator rules;
-      const auto t0 = WallClock::now();
-      const auto r = runEpisode(task, 0, 0, 0, &rules);
-      f.add(r.sim_time_s / std::chrono::duration<double>(WallClock::now() - t0).count());
+      double sim = 0.0, wall = 0.0;
+      for (std::size_t s = 0; s < task.scenarios.size(); ++s) {
+        RuleBasedModulator rules;
+        const auto t0 = WallClock::now();
+        const auto r = runEpisode(task, s, 0, 0, &rules, cfg);
+        wall += std::chrono::duration<double>(WallClock::now() - t0).count();
+        sim += r.sim_time_s;
+      }
+      f.add(sim / wall);
     }
     rtf[name] = f.q(0.5);
     std::printf("%-44s %8.0f x\n", (std::string("real-time factor: ") + name).c_str(), f.q(0.5));
@@ -179,23 +189,30 @@ int main(int argc, char** argv) {
   hall.bounds_max = Vec2(31, 31);
   const Vec2 c[4] = {Vec2(-30, -30), Vec2(30, -30), Vec2(30, 30), Vec2(-30, 30)};
   for (int i = 0; i < 4; ++i) hall.walls.push_back({c[i], c[(i + 1) % 4]});
-  Json crowd_rtf = Json::object(), crowd_step = Json::object();
+  // With the neighbour grid (a 5 m social range) and with every pair (the default).
+  Json crowd_rtf = Json::object(), crowd_step = Json::object(), crowd_rtf_all = Json::object();
   for (int n : {10, 50, 200, 1000}) {
-    if (quick && n == 1000) continue;
-    World w(hall, {Vec2(0, 0), 0.0}, crowd(n, -28, 28, -28, 28), WorldConfig{}, 1);
-    Figure f;
-    const int k_steps = n >= 1000 ? 100 : 500;
-    for (int i = 0; i < k_steps; ++i) {
-      const auto t0 = WallClock::now();
-      w.step();
-      f.add(us(WallClock::now() - t0));
+    for (const bool all_pairs : {false, true}) {
+      if (all_pairs && n == 1000 && quick) continue;
+      WorldConfig wc;
+      if (!all_pairs) wc.pedestrian_social_range_m = 5.0;
+      World w(hall, {Vec2(0, 0), 0.0}, crowd(n, -28, 28, -28, 28), wc, 1);
+      Figure f;
+      const int k_steps = n >= 1000 ? (all_pairs ? 10 : 100) : (quick ? 200 : 500);
+      for (int i = 0; i < k_steps; ++i) {
+        const auto t0 = WallClock::now();
+        w.step();
+        f.add(us(WallClock::now() - t0));
+      }
+      (all_pairs ? crowd_rtf_all : crowd_rtf)[std::to_string(n)] = 0.02e6 / f.q(0.5);
+      if (!all_pairs) crowd_step[std::to_string(n)] = f.json();
+      std::printf("%-44s %8.0f x  (%.0f us per 20 ms step)\n",
+                  ("crowd of " + std::to_string(n) + (all_pairs ? ", all pairs" : ", 5 m grid") + ": RTF").c_str(), 0.02e6 / f.q(0.5),
+                  f.q(0.5));
     }
-    crowd_rtf[std::to_string(n)] = 0.02e6 / f.q(0.5);
-    crowd_step[std::to_string(n)] = f.json();
-    std::printf("%-44s %8.0f x  (%.0f us per 20 ms step)\n", ("crowd of " + std::to_string(n) + ": real-time factor").c_str(),
-                0.02e6 / f.q(0.5), f.q(0.5));
   }
   out["crowd_rtf"] = crowd_rtf;
+  out["crowd_rtf_all_pairs"] = crowd_rtf_all;
   out["crowd_step_us"] = crowd_step;
 
   // 5. The full sweep, as a user runs it.

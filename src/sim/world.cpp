@@ -78,6 +78,12 @@ struct World::Impl : public b2ContactListener {
   std::vector<CollisionEvent> collisions;
   std::vector<std::pair<std::uintptr_t, int>> touching;  // other fixture tag → contact count
 
+  // The neighbour grid of a finite social range (reused: no allocation in steady state).
+  Vec2 grid_origin = Vec2::Zero();
+  int grid_nx = 1, grid_ny = 1;
+  std::vector<std::uint32_t> grid_start, grid_fill, grid_items, grid_cell_of, near_index;
+  std::vector<SfmAgent> near_agents;
+
   // Scratch for the pedestrian step (reused: no allocation in steady state).
   std::vector<SfmAgent> agents;
   std::vector<Vec2> obstacle_points;
@@ -299,14 +305,63 @@ struct World::Impl : public b2ContactListener {
         if (n - robot_agent.radius < range)
           obstacle_points.push_back(robot_agent.position + (n > 1e-9 ? Vec2(d / n) : Vec2(1, 0)) * robot_agent.radius);
       }
-      SfmForces f = computeForces(self, agents, obstacle_points, config.pedestrian_sfm);
-      if (spec.robot_as_person) f.total += socialForce(self, robot_agent, config.pedestrian_sfm);
+      SfmForces f = computeForces(self, neighbours(i), obstacle_points, config.pedestrian_sfm);
+      if (spec.robot_as_person && (robot_agent.position - self.position).norm() <= config.pedestrian_social_range_m)
+        f.total += socialForce(self, robot_agent, config.pedestrian_sfm);
       SfmAgent moved = self;
       stepAgent(moved, f.total, dt);  // velocity update (position comes from Box2D)
       p.velocity = moved.velocity;
       p.yaw = moved.yaw;
       pedestrian_bodies[i]->SetLinearVelocity(toB2(p.velocity));
     }
+  }
+
+  // The agents that act on pedestrian i: all of them, or with a finite social range, those
+  // within it and i's group, in index order (so a range beyond every distance sums exactly
+  // what all pairs sum). The grid is rebuilt when i == 0.
+  std::span<const SfmAgent> neighbours(std::size_t i) {
+    const double range = config.pedestrian_social_range_m;
+    if (!std::isfinite(range)) return agents;
+    const std::size_t n = pedestrians.size();
+    if (i == 0) {
+      Vec2 lo = agents[0].position, hi = lo;
+      for (std::size_t k = 0; k < n; ++k) lo = lo.cwiseMin(agents[k].position), hi = hi.cwiseMax(agents[k].position);
+      grid_origin = lo;
+      grid_nx = static_cast<int>((hi.x() - lo.x()) / range) + 1;
+      grid_ny = static_cast<int>((hi.y() - lo.y()) / range) + 1;
+      grid_start.assign(static_cast<std::size_t>(grid_nx) * static_cast<std::size_t>(grid_ny) + 1, 0);
+      grid_cell_of.resize(n);
+      for (std::size_t k = 0; k < n; ++k) {
+        const int cx = std::min(grid_nx - 1, static_cast<int>((agents[k].position.x() - lo.x()) / range));
+        const int cy = std::min(grid_ny - 1, static_cast<int>((agents[k].position.y() - lo.y()) / range));
+        grid_cell_of[k] = static_cast<std::uint32_t>(cy * grid_nx + cx);
+        ++grid_start[grid_cell_of[k] + 1];
+      }
+      for (std::size_t c = 1; c < grid_start.size(); ++c) grid_start[c] += grid_start[c - 1];
+      grid_items.resize(n);
+      grid_fill.assign(grid_start.begin(), grid_start.end() - 1);
+      for (std::size_t k = 0; k < n; ++k) grid_items[grid_fill[grid_cell_of[k]]++] = static_cast<std::uint32_t>(k);
+    }
+    near_index.clear();
+    const SfmAgent& self = agents[i];
+    const int cx = static_cast<int>(grid_cell_of[i] % static_cast<std::uint32_t>(grid_nx));
+    const int cy = static_cast<int>(grid_cell_of[i] / static_cast<std::uint32_t>(grid_nx));
+    for (int y = std::max(0, cy - 1); y <= std::min(grid_ny - 1, cy + 1); ++y)
+      for (int x = std::max(0, cx - 1); x <= std::min(grid_nx - 1, cx + 1); ++x) {
+        const std::size_t c = static_cast<std::size_t>(y * grid_nx + x);
+        for (std::uint32_t k = grid_start[c]; k < grid_start[c + 1]; ++k) {
+          const std::uint32_t j = grid_items[k];
+          if ((agents[j].position - self.position).squaredNorm() <= range * range) near_index.push_back(j);
+        }
+      }
+    if (self.group_id >= 0)  // the whole group, near or not
+      for (std::size_t j = 0; j < n; ++j)
+        if (agents[j].group_id == self.group_id && (agents[j].position - self.position).squaredNorm() > range * range)
+          near_index.push_back(static_cast<std::uint32_t>(j));
+    std::sort(near_index.begin(), near_index.end());
+    near_agents.clear();
+    for (const std::uint32_t j : near_index) near_agents.push_back(agents[j]);
+    return near_agents;
   }
 
   void afterPedestrianStep(double dt) {

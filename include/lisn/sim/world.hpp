@@ -17,6 +17,7 @@
 #include "lisn/sim/scene.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <span>
 #include <vector>
@@ -51,6 +52,12 @@ struct WorldConfig {
   /// the robot's push and let people walk through it.
   SfmParams pedestrian_sfm{.obstacle_force_mode = ObstacleForceMode::kSum};
   double pedestrian_obstacle_range_m = 2.0;  ///< walls farther than this do not push pedestrians
+  /// People farther apart than this exert no social force on each other (their group terms
+  /// still see the whole group). Infinite by default: every pair, as the reference does, and
+  /// the cheapest for the tasks' ≤ 20 people. A finite range switches to a neighbour grid,
+  /// near-linear in the number of people: for crowds (at 5 m the Moussaïd force is below
+  /// 1 % of its contact value for walking speeds).
+  double pedestrian_social_range_m = std::numeric_limits<double>::infinity();
 };
 
 /// A pedestrian's state.
