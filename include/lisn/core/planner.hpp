@@ -19,7 +19,6 @@
 #include <functional>
 #include <limits>
 #include <optional>
-#include <queue>
 #include <string>
 #include <vector>
 
@@ -97,18 +96,17 @@ class AStarPlanner {
     resize(g.cellCount());
     ++generation_;
     const std::size_t si = g.index(*s), ti = g.index(*t);
-    open_ = {};
+    open_.clear();  // keeps its capacity: no allocation once grown
     touch(si);
     g_cost_[si] = 0.0;
     parent_[si] = kNone;
-    open_.push({heuristic(g, *s, *t), static_cast<std::uint32_t>(si)});
+    pushOpen({heuristic(g, *s, *t), static_cast<std::uint32_t>(si)});
     static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
     static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
     const double diag = std::sqrt(2.0) * g.resolution;
     bool found = false;
     while (!open_.empty()) {
-      const OpenEntry top = open_.top();
-      open_.pop();
+      const OpenEntry top = popOpen();
       const std::size_t ci = top.index;
       if (closed_[ci] == generation_) continue;
       closed_[ci] = generation_;
@@ -132,7 +130,7 @@ class AStarPlanner {
         if (cand < g_cost_[ni]) {
           g_cost_[ni] = cand;
           parent_[ni] = static_cast<std::uint32_t>(ci);
-          open_.push({cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni)});
+          pushOpen({cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni)});
         }
       }
     }
@@ -212,7 +210,19 @@ class AStarPlanner {
   std::vector<std::uint32_t> parent_;
   std::vector<std::uint32_t> seen_, closed_;
   std::uint32_t generation_ = 0;
-  std::priority_queue<OpenEntry, std::vector<OpenEntry>, std::greater<>> open_;
+  // A binary min-heap on (f, index), a strict total order: the pop order is the same for any
+  // correct heap.
+  std::vector<OpenEntry> open_;
+  void pushOpen(const OpenEntry& e) {
+    open_.push_back(e);
+    std::push_heap(open_.begin(), open_.end(), std::greater<>{});
+  }
+  OpenEntry popOpen() {
+    std::pop_heap(open_.begin(), open_.end(), std::greater<>{});
+    const OpenEntry top = open_.back();
+    open_.pop_back();
+    return top;
+  }
 };
 
 /// Keeps the current path and says when to replan: when none exists, when the goal moved
