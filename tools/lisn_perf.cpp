@@ -223,6 +223,11 @@ int main(int argc, char** argv) {
       const auto t0 = WallClock::now();
       const pid_t pid = fork();
       if (pid == 0) {
+        // The sweep's own tables and progress lines are not this tool's output.
+        if (FILE* devnull = std::fopen("/dev/null", "w")) {
+          dup2(fileno(devnull), 1);
+          dup2(fileno(devnull), 2);
+        }
         const std::string j = std::to_string(jobs);
         execl(bench.c_str(), bench.c_str(), "--task", "all", "--method", "all", "--jobs", j.c_str(), static_cast<char*>(nullptr));
         _exit(127);
