@@ -293,7 +293,8 @@ TEST_CASE("obstacle layer equals a reference that walks every beam", "[core][cos
   std::vector<Vec2> people{Vec2(3, 3), Vec2(6, 6), Vec2(5, 2), Vec2(2, 7)};
   std::size_t differences = 0, marked = 0;
   for (int step = 0; step < 60; ++step) {
-    const Vec2 sensor(3.0 + 4.0 * u(rng), 3.0 + 4.0 * u(rng));
+    // Every fifth scan from a cell corner, with beams through corners (0°, 45°, 90°, …).
+    const Vec2 sensor = step % 5 == 4 ? Vec2(3.0 + 0.1 * (step % 40), 5.0) : Vec2(3.0 + 4.0 * u(rng), 3.0 + 4.0 * u(rng));
     for (Vec2& p : people) p = (p + Vec2(u(rng) - 0.5, u(rng) - 0.5)).cwiseMax(Vec2(0.5, 0.5)).cwiseMin(Vec2(9.5, 9.5));
     for (int k = 0; k < 720; ++k) {
       const double a = -lisn::kPi + k * lisn::kPi / 360.0;

@@ -426,11 +426,16 @@ class LayeredCostmap {
       const bool hit = len < hit_limit;
       const double clear_len = std::min(len, obstacle_params_.raytrace_max_range);
       // Clearing changes only marked cells: a beam that passes near none is skipped (the
-      // cells it would visit are all free already, so nothing, not even the order of
-      // changes, differs from walking it).
-      if (!mayClear(d, clear_len)) continue;
+      // cells it would visit are all free already, so the layer ends the same as walking it;
+      // the order of its changes, which may differ, decides nothing).
+      const int bin = angleBin(pseudoAngle(d));
+      if (!near_all_ && !(bin_near_[static_cast<std::size_t>(bin)] <= clear_len)) continue;
       const Vec2 end = origin + d * (clear_len / len);
       const Cell hit_cell = g_.cellOf(p);
+      // Which of the marks near this beam its walk would visit, decided by where the segment
+      // crosses their squares; only a crossing within a hair of a cell corner, where the
+      // walk's rounding decides, falls back to the walk itself.
+      if (!near_all_ && clearByCrossing(origin, end, bin, hit, hit_cell)) continue;
       forEachCellOnSegment(g_, origin, end, [&](Cell c) {
         if (!g_.contains(c) || (hit && c == hit_cell)) return;
         setObstacle(g_.index(c), cost::kFree);
@@ -570,6 +575,7 @@ class LayeredCostmap {
   void markBeamsNearMarks(const Vec2& origin) {
     near_all_ = false;
     bin_near_.assign(kAngleBins, std::numeric_limits<double>::infinity());
+    mark_bins_.clear();
     const double res = g_.resolution;
     for (const std::uint32_t li : lethal_cells_) {
       const Cell c = g_.cellAt(li);
@@ -580,33 +586,87 @@ class LayeredCostmap {
         near_all_ = true;
         return;
       }
-      const Vec2 mid = 0.5 * (lo + hi) - origin;
-      const double centre = std::atan2(mid.y(), mid.x());
+      const double centre = pseudoAngle(0.5 * (lo + hi) - origin);
       double a0 = 0.0, a1 = 0.0;
       for (const Vec2& corner : {lo, hi, Vec2(lo.x(), hi.y()), Vec2(hi.x(), lo.y())}) {
-        const Vec2 r = corner - origin;
-        const double a = wrapAngle(std::atan2(r.y(), r.x()) - centre);
+        double a = pseudoAngle(corner - origin) - centre;
+        if (a >= 2.0) a -= 4.0;
+        if (a < -2.0) a += 4.0;
         a0 = std::min(a0, a);
         a1 = std::max(a1, a);
       }
       // Bins from the first corner's less one to the last corner's plus one (the interval is
-      // narrower than π: the block does not contain the origin).
+      // narrower than half a turn: the block does not contain the origin).
       const int first = angleBin(centre + a0);
       const int span = (angleBin(centre + a1) - first + kAngleBins) % kAngleBins;
       for (int b = first - 1; b <= first + span + 1; ++b) {
         double& near = bin_near_[static_cast<std::size_t>((b % kAngleBins + kAngleBins) % kAngleBins)];
         near = std::min(near, dist - res);
       }
+      mark_bins_.push_back({li, first - 1, span + 2});
     }
+    // Each bin's marks, as compressed rows.
+    bin_start_.assign(kAngleBins + 1, 0);
+    for (const MarkBins& m : mark_bins_)
+      for (int k = 0; k <= m.span; ++k) ++bin_start_[static_cast<std::size_t>(wrapBin(m.first + k)) + 1];
+    for (std::size_t b = 1; b < bin_start_.size(); ++b) bin_start_[b] += bin_start_[b - 1];
+    bin_items_.resize(bin_start_.back());
+    bin_fill_.assign(bin_start_.begin(), bin_start_.end() - 1);
+    for (const MarkBins& m : mark_bins_)
+      for (int k = 0; k <= m.span; ++k) bin_items_[bin_fill_[static_cast<std::size_t>(wrapBin(m.first + k))]++] = m.cell;
   }
-  static int angleBin(double angle) {
-    const double u = (angle + kPi) / (2.0 * kPi);
-    return (static_cast<int>(std::floor(u * kAngleBins)) % kAngleBins + kAngleBins) % kAngleBins;
-  }
-  [[nodiscard]] bool mayClear(const Vec2& d, double clear_len) const {
-    return near_all_ || bin_near_[static_cast<std::size_t>(angleBin(std::atan2(d.y(), d.x())))] <= clear_len;
-  }
+  static int wrapBin(int b) { return (b % kAngleBins + kAngleBins) % kAngleBins; }
 
+  // Clears the marks in `bin` that forEachCellOnSegment(origin, end) would visit (not the
+  // hit cell), deciding each from the segment's crossing of its square in the walk's own cell
+  // coordinates. Returns false, having changed nothing, when any decision is within a hair
+  // (1e-9 of the segment) of a cell corner or of an end: there the walk's rounding decides.
+  bool clearByCrossing(const Vec2& origin, const Vec2& end, int bin, bool hit, Cell hit_cell) {
+    constexpr double kHair = 1e-9;
+    const Vec2 d = end - origin;
+    const Vec2 rel = (origin - g_.origin) / g_.resolution;  // as forEachCellOnSegment computes them
+    const double dx = d.x() / g_.resolution, dy = d.y() / g_.resolution;
+    if (std::abs(dx) < 1e-6 || std::abs(dy) < 1e-6) return false;
+    const Cell start = g_.cellOf(origin), last = g_.cellOf(end);
+    // The walk ends in `last`; the line's own end must agree, or rounding decides.
+    if (std::floor(rel.x() + dx) != last.x || std::floor(rel.y() + dy) != last.y) return false;
+    to_clear_.clear();
+    const auto b = static_cast<std::size_t>(bin);
+    for (std::uint32_t k = bin_start_[b]; k < bin_start_[b + 1]; ++k) {
+      const std::uint32_t li = bin_items_[k];
+      const Cell c = g_.cellAt(li);
+      if (hit && c == hit_cell) continue;
+      bool visited;
+      if (c == start || c == last) {
+        visited = true;
+      } else {
+        double tx0 = (c.x - rel.x()) / dx, tx1 = (c.x + 1 - rel.x()) / dx;
+        double ty0 = (c.y - rel.y()) / dy, ty1 = (c.y + 1 - rel.y()) / dy;
+        if (tx0 > tx1) std::swap(tx0, tx1);
+        if (ty0 > ty1) std::swap(ty0, ty1);
+        const double enter = std::max(tx0, ty0), exit = std::min(tx1, ty1);
+        const double lo = std::max(enter, 0.0), hi = std::min(exit, 1.0);
+        if (hi - lo > kHair && std::abs(exit - enter) > kHair) visited = true;
+        else if (hi - lo < -kHair || exit - enter < -kHair) visited = false;
+        else return false;  // a corner or an end: the walk decides
+        if (visited && (std::abs(enter) < kHair || std::abs(enter - 1.0) < kHair || std::abs(exit - 1.0) < kHair)) return false;
+      }
+      if (visited) to_clear_.push_back(li);
+    }
+    for (const std::uint32_t li : to_clear_) setObstacle(li, cost::kFree);
+    return true;
+  }
+  // A direction as a number in [0, 4) that grows with its angle (the "diamond angle"):
+  // monotone is all the bins need, and it costs a division where atan2 costs a hundred.
+  static double pseudoAngle(const Vec2& v) {
+    const double x = v.x(), y = v.y();
+    if (y >= 0.0) return x >= 0.0 ? (x + y > 0.0 ? y / (x + y) : 0.0) : 1.0 - x / (-x + y);
+    return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+  }
+  // The bin of a pseudo-angle (wrapping: any real number is accepted).
+  static int angleBin(double pseudo) {
+    return (static_cast<int>(std::floor(pseudo / 4.0 * kAngleBins)) % kAngleBins + kAngleBins) % kAngleBins;
+  }
   // Inflation of LiDAR-lethal cells inside `box`: cleared, then stamped by max from every
   // LiDAR-lethal cell within reach (order-independent, so the list's order does not matter).
   void refreshDynamicInflation(const CellBounds& box) {
@@ -639,6 +699,12 @@ class LayeredCostmap {
   std::vector<Touched> touched_;
   std::vector<std::uint32_t> lethal_cells_;
   std::vector<double> bin_near_;  // per angle bin: the nearest LiDAR mark's block, m
+  struct MarkBins {
+    std::uint32_t cell;
+    int first, span;  // bins first … first + span (wrapping)
+  };
+  std::vector<MarkBins> mark_bins_;
+  std::vector<std::uint32_t> bin_start_, bin_fill_, bin_items_, to_clear_;
   bool near_all_ = false;
   std::vector<std::int32_t> lethal_slot_;
   DirtyBoxes obstacle_dirty_, pending_;
