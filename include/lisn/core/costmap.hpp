@@ -571,7 +571,7 @@ class LayeredCostmap {
   // block (a traversal strays at most one cell from its segment, at corners) as an interval of
   // angle bins seen from the origin, one bin of slack on each side, with the block's nearest
   // distance less a cell. All directions when a block is next to the origin.
-  static constexpr int kAngleBins = 2048;
+  static constexpr int kAngleBins = 512;
   void markBeamsNearMarks(const Vec2& origin) {
     near_all_ = false;
     bin_near_.assign(kAngleBins, std::numeric_limits<double>::infinity());
