@@ -73,7 +73,12 @@ struct World::Impl : public b2ContactListener {
   // Ray casts (LiDAR, castRay, lineOfSight): the static fixtures indexed once, the moving
   // ones (dynamic objects, pedestrians; never the robot) tested against their boxes.
   mutable detail::RayIndex static_rays;
-  mutable std::vector<std::pair<b2Fixture*, b2AABB>> moving;
+  struct Moving {
+    b2Fixture* fixture;
+    b2AABB box;
+    detail::RayIndex::Span span;
+  };
+  mutable std::vector<Moving> moving;
 
   std::vector<CollisionEvent> collisions;
   std::vector<std::pair<std::uintptr_t, int>> touching;  // other fixture tag → contact count
@@ -224,8 +229,8 @@ struct World::Impl : public b2ContactListener {
     std::vector<b2Fixture*> statics;
     for (b2Fixture* f = static_body->GetFixtureList(); f; f = f->GetNext()) statics.push_back(f);
     static_rays.build(std::move(statics));
-    for (b2Body* b : object_bodies) moving.emplace_back(b->GetFixtureList(), b2AABB{});
-    for (b2Body* b : pedestrian_bodies) moving.emplace_back(b->GetFixtureList(), b2AABB{});
+    for (b2Body* b : object_bodies) moving.push_back({b->GetFixtureList(), b2AABB{}, {}});
+    for (b2Body* b : pedestrian_bodies) moving.push_back({b->GetFixtureList(), b2AABB{}, {}});
   }
 
   // The next waypoint index after `current` under `mode` (the state's flags updated).
@@ -438,16 +443,24 @@ struct World::Impl : public b2ContactListener {
     }
   }
 
-  // The moving fixtures' boxes, as they are now (once per scan, not per beam).
-  void refreshMovingBoxes() const {
-    for (auto& [f, box] : moving) box = detail::RayIndex::box(f);
+  // The moving fixtures' boxes as they are now, and the directions in which each can be hit
+  // from `origin` (once per scan, not per beam).
+  void refreshMovingBoxes(const b2Vec2& origin) const {
+    for (auto& [f, box, span] : moving) {
+      box = detail::RayIndex::box(f);
+      span = detail::RayIndex::spanOf(box, origin);
+    }
   }
 
   // b2World::RayCast's closest hit, bit for bit (ray_index.hpp says why): the least fraction
   // over the static fixtures and the moving ones the ray may touch; 1 when nothing is hit.
+  // The moving fixtures' spans must be from p1.
   float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people) const {
     float best = static_rays.closestStatic(p1, p2);
-    for (const auto& [f, box] : moving) {
+    const double direction = pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x),
+                                              static_cast<double>(p2.y) - static_cast<double>(p1.y)));
+    for (const auto& [f, box, span] : moving) {
+      if (!detail::RayIndex::covers(span, direction)) continue;
       if (!include_people && tagOf(f->GetUserData().pointer) == Tag::kPedestrian) continue;
       if (!detail::RayIndex::mayHit(box, p1, p2)) continue;
       b2RayCastInput in;
@@ -460,9 +473,13 @@ struct World::Impl : public b2ContactListener {
     return best;
   }
 
-  double castRay(const Vec2& from, double angle, double max_range, bool include_people, bool boxes_fresh = false) const {
-    if (!boxes_fresh) refreshMovingBoxes();
-    const Vec2 to = from + max_range * unitFromAngle(angle);
+  double castRay(const Vec2& from, double angle, double max_range, bool include_people) const {
+    refreshMovingBoxes(toB2(from));
+    return castRayAlong(from, unitFromAngle(angle), max_range, include_people);
+  }
+  // The moving fixtures' spans must be fresh from `from` (refreshMovingBoxes).
+  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people) const {
+    const Vec2 to = from + max_range * unit;
     return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people)) * max_range;
   }
 };
@@ -513,17 +530,18 @@ void World::scan(LidarScan& out) {
   out.ranges.resize(static_cast<std::size_t>(l.beams));
   const double step = l.beams > 1 ? l.fov_rad / (l.beams - 1) : 0.0;
   const double first = r.pose.yaw - (l.beams > 1 ? l.fov_rad / 2.0 : 0.0);
-  impl_->refreshMovingBoxes();
+  impl_->refreshMovingBoxes(toB2(r.pose.position));
   for (int i = 0; i < l.beams; ++i) {
     const double angle = first + step * i;
-    double range = impl_->castRay(r.pose.position, angle, l.range_m, true, true);
+    const Vec2 unit = unitFromAngle(angle);  // once per beam: the cast and the point share it
+    double range = impl_->castRayAlong(r.pose.position, unit, l.range_m, true);
     // Draws are made for every beam, hit or not, so the noise sequence never depends on the scene.
     const double noise = l.noise_sd_m > 0.0 ? impl_->rng.normal(0.0, l.noise_sd_m) : 0.0;
     const bool dropped = l.dropout > 0.0 && impl_->rng.bernoulli(l.dropout);
     if (range < l.range_m) range = std::clamp(range + noise, 0.0, l.range_m);
     if (dropped) range = l.range_m;
     out.ranges[static_cast<std::size_t>(i)] = static_cast<float>(range);
-    out.points[static_cast<std::size_t>(i)] = r.pose.position + range * unitFromAngle(angle);
+    out.points[static_cast<std::size_t>(i)] = r.pose.position + range * unit;
   }
 }
 

@@ -656,13 +656,6 @@ class LayeredCostmap {
     for (const std::uint32_t li : to_clear_) setObstacle(li, cost::kFree);
     return true;
   }
-  // A direction as a number in [0, 4) that grows with its angle (the "diamond angle"):
-  // monotone is all the bins need, and it costs a division where atan2 costs a hundred.
-  static double pseudoAngle(const Vec2& v) {
-    const double x = v.x(), y = v.y();
-    if (y >= 0.0) return x >= 0.0 ? (x + y > 0.0 ? y / (x + y) : 0.0) : 1.0 - x / (-x + y);
-    return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
-  }
   // The bin of a pseudo-angle (wrapping: any real number is accepted).
   static int angleBin(double pseudo) {
     return (static_cast<int>(std::floor(pseudo / 4.0 * kAngleBins)) % kAngleBins + kAngleBins) % kAngleBins;

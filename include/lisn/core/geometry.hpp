@@ -63,6 +63,15 @@ struct Pose2 {
   [[nodiscard]] Vec2 toWorld(const Vec2& local) const { return position + rotate(local, yaw); }
 };
 
+/// A direction as a number in [0, 4) that grows with its angle from +x (the "diamond
+/// angle"): a division where atan2 costs a hundred instructions, for when only the order of
+/// directions matters (angle bins, angular culling). The zero vector gives 0.
+inline double pseudoAngle(const Vec2& v) {
+  const double x = v.x(), y = v.y();
+  if (y >= 0.0) return x >= 0.0 ? (x + y > 0.0 ? y / (x + y) : 0.0) : 1.0 - x / (-x + y);
+  return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+}
+
 /// True when every component is finite (no NaN, no inf).
 inline bool allFinite(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
 
