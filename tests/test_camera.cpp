@@ -260,7 +260,7 @@ TEST_CASE("VLM-Nav's rays end at the first obstacle their column shows", "[sim][
     World world(scene, {Vec2(x, 0), 0.0}, {}, WorldConfig{}, 1);
     CameraFrame f;
     renderer.renderCamera(world, CameraSpec{}, f);
-    return navigableCandidates(f, 12, 0.5, 1.7, 0.45);
+    return navigableCandidates(f, lisn::VlmNavCandidates{.count = 12, .max_range = 1.7, .min_range = 0.5, .clearance = 0.45});
   };
   auto bearing = [](int k) { return lisn::kPi / 4 - (k - 0.5) * lisn::kPi / 24; };
   const auto far = rays(3.6);  // the wall 1.4 m ahead: every ray is navigable

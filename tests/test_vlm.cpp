@@ -118,6 +118,15 @@ lisn::Observation observation() {
   return o;
 }
 
+// An empty recording file in a directory of its own under the temp dir.
+std::filesystem::path freshRecording(const std::string& dir_name) {
+  const auto dir = std::filesystem::temp_directory_path() / dir_name;
+  std::filesystem::create_directories(dir);
+  const auto record = dir / "exchanges.jsonl";
+  std::filesystem::remove(record);
+  return record;
+}
+
 lisn::ModulationReply ask(lisn::VlmModulator& m, const lisn::Observation& o) {
   m.request(o);
   auto r = m.wait();
@@ -279,10 +288,7 @@ TEST_CASE("faults become notes on an empty modulation, never a crash or a hang",
 TEST_CASE("tool calls change the robot's motion; record, replay byte-identically; the key is nowhere", "[vlm][determinism]") {
   FakeServer server;
   server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});
-  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_vlm";
-  std::filesystem::create_directories(dir);
-  const auto record = dir / "exchanges.jsonl";
-  std::filesystem::remove(record);
+  const auto record = freshRecording("lisn_test_vlm");
   auto cfg = config(server);
   cfg.record_file = record.string();
   const auto task = lisn::sim::findTask("reception_desk");
@@ -396,10 +402,7 @@ TEST_CASE("VLM-Nav over the wire drives the episode; record then replay byte-ide
   FakeServer server;
   std::vector<FakeServer::Reply> ahead(40, {200, textReply("{'action': 6}").dump()});
   server.script(ahead);
-  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_vlm_nav";
-  std::filesystem::create_directories(dir);
-  const auto record = dir / "exchanges.jsonl";
-  std::filesystem::remove(record);
+  const auto record = freshRecording("lisn_test_vlm_nav");
   auto cfg = config(server);
   cfg.method = lisn::VlmConfig::Method::kVlmNav;
   cfg.record_file = record.string();

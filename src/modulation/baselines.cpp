@@ -104,7 +104,7 @@ std::optional<int> parseVlmNavAction(std::string_view text) {
     const bool negative = i < s.size() && s[i] == '-';
     if (negative) ++i;
     int value = 0, digits = 0;
-    while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i])) && digits < 6) value = 10 * value + (s[i++] - '0'), ++digits;
+    for (; i < s.size() && std::isdigit(static_cast<unsigned char>(s[i])) && digits < 6; ++i, ++digits) value = 10 * value + (s[i] - '0');
     if (digits > 0) return negative ? -value : value;
   }
   return std::nullopt;

@@ -352,14 +352,14 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   }
 }
 
-std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, int count, double min_range_m, double max_range_m,
-                                                 double clearance_m) {
+std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, VlmNavCandidates rays) {
   std::vector<CandidateMarker> out;
   const int W = frame.spec.width, H = frame.spec.height;
-  if (count < 1 || W < 1 || frame.depth.size() != static_cast<std::size_t>(W) * static_cast<std::size_t>(H)) return out;
+  if (rays.count < 1 || W < 1 || frame.depth.size() != static_cast<std::size_t>(W) * static_cast<std::size_t>(H)) return out;
+  rays.fov_rad = frame.spec.fov_rad;  // over the view as rendered
   const double f = frame.focal();
-  for (int k = 1; k <= count; ++k) {
-    const double bearing = 0.5 * frame.spec.fov_rad - (k - 0.5) * frame.spec.fov_rad / count;
+  for (int k = 1; k <= rays.count; ++k) {
+    const double bearing = vlmNavBearing(k, rays);
     const int u = std::clamp(static_cast<int>(std::floor(0.5 * W - f * std::tan(bearing))), 0, W - 1);
     double nearest = std::numeric_limits<double>::infinity();  // forward depth of the nearest obstacle in the column
     for (int v = 0; v < H; ++v) {
@@ -368,8 +368,8 @@ std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, int c
       if (id == instance::kNone || id == instance::kFloor || (id >= instance::kRegionBase && id < instance::kSignBase)) continue;
       nearest = std::min(nearest, static_cast<double>(frame.depth[i]));
     }
-    const double range = std::min(max_range_m, nearest / std::cos(bearing) - clearance_m);
-    if (range >= min_range_m) out.push_back({k, range, bearing});
+    const double range = std::min(rays.max_range, nearest / std::cos(bearing) - rays.clearance);
+    if (range >= rays.min_range) out.push_back({k, range, bearing});
   }
   return out;
 }

@@ -388,8 +388,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       CameraFrame frame;
       renderer->renderCamera(world, config.camera, frame);
       if (config.fast_loop == FastLoop::kWaypointTracker) {
-        const VlmNavCandidates& c = config.vlm_nav_candidates;
-        obs.candidates = navigableCandidates(frame, c.count, c.min_range, c.max_range, c.clearance);
+        obs.candidates = navigableCandidates(frame, config.vlm_nav_candidates);
       }
       if (config.encode_view || config.keep_views) {
         auto view = std::make_shared<ViewImage>();

@@ -99,37 +99,15 @@ class RayIndex {
     return true;
   }
 
-  /// The directions from `origin` in which a ray can meet the (padded) box, as a pseudo-angle
-  /// interval (lisn::pseudoAngle); `all` when the origin is at the box.
-  struct Span {
-    bool all = true;
-    double centre = 0.0, lo = 0.0, hi = 0.0;  // centre + [lo, hi], with slack
-  };
-  [[nodiscard]] static Span spanOf(const b2AABB& b, const b2Vec2& origin) {
-    Span s;
-    const double ox = static_cast<double>(origin.x), oy = static_cast<double>(origin.y);
-    const double x0 = static_cast<double>(b.lowerBound.x - kPad) - ox, x1 = static_cast<double>(b.upperBound.x + kPad) - ox;
-    const double y0 = static_cast<double>(b.lowerBound.y - kPad) - oy, y1 = static_cast<double>(b.upperBound.y + kPad) - oy;
-    if (x0 <= kPad && x1 >= -kPad && y0 <= kPad && y1 >= -kPad) return s;  // at or in the box
-    s.all = false;
-    s.centre = pseudoAngle(Vec2(0.5 * (x0 + x1), 0.5 * (y0 + y1)));
-    for (const Vec2& c : {Vec2(x0, y0), Vec2(x1, y0), Vec2(x0, y1), Vec2(x1, y1)}) {
-      double a = pseudoAngle(c) - s.centre;  // the box spans less than half a turn from outside
-      if (a >= 2.0) a -= 4.0;
-      if (a < -2.0) a += 4.0;
-      s.lo = std::min(s.lo, a);
-      s.hi = std::max(s.hi, a);
-    }
+  /// The directions from `origin` in which a ray can meet the box: its span padded twice
+  /// (the hit points are float-rounded), with slack.
+  [[nodiscard]] static DirectionSpan spanOf(const b2AABB& b, const b2Vec2& origin) {
+    const double pad = 2.0 * static_cast<double>(kPad);
+    DirectionSpan s = directionSpan(Vec2(static_cast<double>(b.lowerBound.x) - pad, static_cast<double>(b.lowerBound.y) - pad),
+                                    Vec2(static_cast<double>(b.upperBound.x) + pad, static_cast<double>(b.upperBound.y) + pad),
+                                    Vec2(static_cast<double>(origin.x), static_cast<double>(origin.y)));
     s.lo -= 1e-6, s.hi += 1e-6;
     return s;
-  }
-  /// Whether direction `pseudo` (lisn::pseudoAngle of the ray) lies in the span.
-  [[nodiscard]] static bool covers(const Span& s, double pseudo) {
-    if (s.all) return true;
-    double a = pseudo - s.centre;
-    if (a >= 2.0) a -= 4.0;
-    if (a < -2.0) a += 4.0;
-    return a >= s.lo && a <= s.hi;
   }
 
   [[nodiscard]] static b2AABB box(const b2Fixture* f) {

@@ -76,7 +76,7 @@ struct World::Impl : public b2ContactListener {
   struct Moving {
     b2Fixture* fixture;
     b2AABB box;
-    detail::RayIndex::Span span;
+    DirectionSpan span;
   };
   mutable std::vector<Moving> moving;
 
@@ -460,7 +460,7 @@ struct World::Impl : public b2ContactListener {
     const double direction = pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x),
                                               static_cast<double>(p2.y) - static_cast<double>(p1.y)));
     for (const auto& [f, box, span] : moving) {
-      if (!detail::RayIndex::covers(span, direction)) continue;
+      if (!span.covers(direction)) continue;
       if (!include_people && tagOf(f->GetUserData().pointer) == Tag::kPedestrian) continue;
       if (!detail::RayIndex::mayHit(box, p1, p2)) continue;
       b2RayCastInput in;

@@ -586,21 +586,12 @@ class LayeredCostmap {
         near_all_ = true;
         return;
       }
-      const double centre = pseudoAngle(0.5 * (lo + hi) - origin);
-      double a0 = 0.0, a1 = 0.0;
-      for (const Vec2& corner : {lo, hi, Vec2(lo.x(), hi.y()), Vec2(hi.x(), lo.y())}) {
-        double a = pseudoAngle(corner - origin) - centre;
-        if (a >= 2.0) a -= 4.0;
-        if (a < -2.0) a += 4.0;
-        a0 = std::min(a0, a);
-        a1 = std::max(a1, a);
-      }
-      // Bins from the first corner's less one to the last corner's plus one (the interval is
-      // narrower than half a turn: the block does not contain the origin).
-      const int first = angleBin(centre + a0);
-      const int span = (angleBin(centre + a1) - first + kAngleBins) % kAngleBins;
+      // Bins from the first corner's less one to the last corner's plus one.
+      const DirectionSpan dir = directionSpan(lo, hi, origin);
+      const int first = angleBin(dir.centre + dir.lo);
+      const int span = wrapBin(angleBin(dir.centre + dir.hi) - first);
       for (int b = first - 1; b <= first + span + 1; ++b) {
-        double& near = bin_near_[static_cast<std::size_t>((b % kAngleBins + kAngleBins) % kAngleBins)];
+        double& near = bin_near_[static_cast<std::size_t>(wrapBin(b))];
         near = std::min(near, dist - res);
       }
       mark_bins_.push_back({li, first - 1, span + 2});
@@ -657,9 +648,7 @@ class LayeredCostmap {
     return true;
   }
   // The bin of a pseudo-angle (wrapping: any real number is accepted).
-  static int angleBin(double pseudo) {
-    return (static_cast<int>(std::floor(pseudo / 4.0 * kAngleBins)) % kAngleBins + kAngleBins) % kAngleBins;
-  }
+  static int angleBin(double pseudo) { return wrapBin(static_cast<int>(std::floor(pseudo / 4.0 * kAngleBins))); }
   // Inflation of LiDAR-lethal cells inside `box`: cleared, then stamped by max from every
   // LiDAR-lethal cell within reach (order-independent, so the list's order does not matter).
   void refreshDynamicInflation(const CellBounds& box) {

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -70,6 +71,35 @@ inline double pseudoAngle(const Vec2& v) {
   const double x = v.x(), y = v.y();
   if (y >= 0.0) return x >= 0.0 ? (x + y > 0.0 ? y / (x + y) : 0.0) : 1.0 - x / (-x + y);
   return x < 0.0 ? 2.0 - y / (-x - y) : 3.0 + x / (x - y);
+}
+
+/// The directions from a point toward an axis-aligned box, as the pseudo-angle interval
+/// centre + [lo, hi] (wrapping); `all` when the point lies in the closed box.
+struct DirectionSpan {
+  bool all = true;
+  double centre = 0.0, lo = 0.0, hi = 0.0;
+  /// Whether direction `pseudo` (pseudoAngle) lies in the span.
+  [[nodiscard]] bool covers(double pseudo) const {
+    if (all) return true;
+    double a = pseudo - centre;
+    if (a >= 2.0) a -= 4.0;
+    if (a < -2.0) a += 4.0;
+    return a >= lo && a <= hi;
+  }
+};
+inline DirectionSpan directionSpan(const Vec2& box_lo, const Vec2& box_hi, const Vec2& from) {
+  DirectionSpan s;
+  if ((from.array() >= box_lo.array()).all() && (from.array() <= box_hi.array()).all()) return s;
+  s.all = false;
+  s.centre = pseudoAngle(0.5 * (box_lo + box_hi) - from);
+  for (const Vec2& corner : {box_lo, box_hi, Vec2(box_lo.x(), box_hi.y()), Vec2(box_hi.x(), box_lo.y())}) {
+    double a = pseudoAngle(corner - from) - s.centre;  // from outside, a box spans less than half a turn
+    if (a >= 2.0) a -= 4.0;
+    if (a < -2.0) a += 4.0;
+    s.lo = std::min(s.lo, a);
+    s.hi = std::max(s.hi, a);
+  }
+  return s;
 }
 
 /// True when every component is finite (no NaN, no inf).

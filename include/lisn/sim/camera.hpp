@@ -8,6 +8,7 @@
 /// docs/simulator.md ("The renderer") says how it is drawn and what it leaves out.
 
 #include "lisn/core/costmap.hpp"
+#include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/sim/image.hpp"
 #include "lisn/sim/world.hpp"
@@ -67,12 +68,12 @@ struct CameraFrame {
 /// A numbered candidate action (VLM-Nav), as the modulation room defines it.
 using CandidateMarker = ::lisn::CandidateAction;
 
-/// VLM-Nav's candidate rays over the navigable floor of a view (Goetting et al.): `count`
-/// bearings evenly over the field of view, numbered 1… from left to right; each ray runs to
-/// the nearest wall, object or person its image column shows, less `clearance_m`, capped at
-/// `max_range_m`. Rays shorter than `min_range_m` are not navigable and left out.
-std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, int count, double min_range_m, double max_range_m,
-                                                 double clearance_m);
+/// VLM-Nav's candidate rays over the navigable floor of a view (Goetting et al.):
+/// `rays.count` bearings evenly over the view's field of view (vlmNavBearing), numbered 1…
+/// from left to right; each ray runs to the nearest wall, object or person its image column
+/// shows, less `rays.clearance`, capped at `rays.max_range`. Rays shorter than
+/// `rays.min_range` are not navigable and left out.
+std::vector<CandidateMarker> navigableCandidates(const CameraFrame& frame, VlmNavCandidates rays);
 
 /// Options of the top-down view.
 struct TopDownOptions {
