@@ -1,9 +1,14 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "lisn/core/geometry.hpp"
+#include "lisn/core/random.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <bit>
+#include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
 
 using Catch::Matchers::WithinAbs;
 using lisn::kPi;
@@ -27,6 +32,33 @@ TEST_CASE("wrapAngle maps to the half-open interval from -pi (excluded) to pi", 
     CHECK(w <= kPi);
   }
   CHECK(std::isnan(lisn::wrapAngle(std::numeric_limits<double>::quiet_NaN())));
+}
+
+TEST_CASE("wrapAngle's fast paths give std::remainder's values bit for bit", "[core][geometry]") {
+  // The reference: the general path alone.
+  const auto reference = [](double angle) {
+    double a = std::remainder(angle, lisn::kTwoPi);
+    if (a <= -kPi) a += lisn::kTwoPi;
+    return a;
+  };
+  std::vector<double> inputs;
+  for (const double edge : {kPi, 2.0 * kPi, 2.5 * kPi, 3.0 * kPi})
+    for (const double sign : {1.0, -1.0}) {
+      double x = sign * edge;
+      for (int k = 0; k < 4; ++k) x = std::nextafter(x, 0.0);
+      for (int k = 0; k < 9; ++k, x = std::nextafter(x, sign * 10.0)) inputs.push_back(x);
+    }
+  lisn::Rng rng(3);
+  for (int k = 0; k < 100000; ++k) inputs.push_back(rng.uniform(-9.0, 9.0));
+  for (int k = 0; k < 1000; ++k) inputs.push_back(std::atan2(rng.uniform(-1, 1), rng.uniform(-1, 1)) - std::atan2(rng.uniform(-1, 1), rng.uniform(-1, 1)));
+  REQUIRE(inputs.size() > 101000);
+  std::size_t mismatches = 0;
+  for (const double x : inputs)
+    if (std::bit_cast<std::uint64_t>(lisn::wrapAngle(x)) != std::bit_cast<std::uint64_t>(reference(x))) {
+      ++mismatches;
+      UNSCOPED_INFO("wrapAngle(" << std::hexfloat << x << ") = " << lisn::wrapAngle(x) << ", std::remainder gives " << reference(x));
+    }
+  CHECK(mismatches == 0);
 }
 
 TEST_CASE("angleOf is atan2 and 0 for the zero vector", "[core][geometry]") {

@@ -87,6 +87,7 @@ struct World::Impl : public b2ContactListener {
   Vec2 grid_origin = Vec2::Zero();
   int grid_nx = 1, grid_ny = 1;
   std::vector<std::uint32_t> grid_start, grid_fill, grid_items, grid_cell_of, near_index;
+  std::vector<Vec2> grid_positions;  // agents' positions in grid_items' order, for a contiguous scan
   std::vector<SfmAgent> near_agents;
 
   // Scratch for the pedestrian step (reused: no allocation in steady state).
@@ -346,19 +347,21 @@ struct World::Impl : public b2ContactListener {
       grid_items.resize(n);
       grid_fill.assign(grid_start.begin(), grid_start.end() - 1);
       for (std::size_t k = 0; k < n; ++k) grid_items[grid_fill[grid_cell_of[k]]++] = static_cast<std::uint32_t>(k);
+      grid_positions.resize(n);
+      for (std::size_t k = 0; k < n; ++k) grid_positions[k] = agents[grid_items[k]].position;
     }
     near_index.clear();
     const SfmAgent& self = agents[i];
     const int cx = static_cast<int>(grid_cell_of[i] % static_cast<std::uint32_t>(grid_nx));
     const int cy = static_cast<int>(grid_cell_of[i] / static_cast<std::uint32_t>(grid_nx));
-    for (int y = std::max(0, cy - 1); y <= std::min(grid_ny - 1, cy + 1); ++y)
-      for (int x = std::max(0, cx - 1); x <= std::min(grid_nx - 1, cx + 1); ++x) {
-        const std::size_t c = static_cast<std::size_t>(y * grid_nx + x);
-        for (std::uint32_t k = grid_start[c]; k < grid_start[c + 1]; ++k) {
-          const std::uint32_t j = grid_items[k];
-          if ((agents[j].position - self.position).squaredNorm() <= range * range) near_index.push_back(j);
-        }
-      }
+    const int x0 = std::max(0, cx - 1), x1 = std::min(grid_nx - 1, cx + 1);
+    for (int y = std::max(0, cy - 1); y <= std::min(grid_ny - 1, cy + 1); ++y) {
+      // A row's three cells are adjacent in grid_items.
+      const std::uint32_t begin = grid_start[static_cast<std::size_t>(y * grid_nx + x0)];
+      const std::uint32_t end = grid_start[static_cast<std::size_t>(y * grid_nx + x1) + 1];
+      for (std::uint32_t k = begin; k < end; ++k)
+        if ((grid_positions[k] - self.position).squaredNorm() <= range * range) near_index.push_back(grid_items[k]);
+    }
     if (self.group_id >= 0)  // the whole group, near or not
       for (std::size_t j = 0; j < n; ++j)
         if (agents[j].group_id == self.group_id && (agents[j].position - self.position).squaredNorm() > range * range)

@@ -88,12 +88,51 @@ class DirtyBoxes {
 inline void maxGridInto(std::span<std::uint8_t> master, std::span<const std::uint8_t> layer, const GridGeometry& g,
                         const CellBounds& box) {
   const CellBounds b = g.clip(box);
-  for (int y = b.min_y; y <= b.max_y; ++y)
-    for (int x = b.min_x; x <= b.max_x; ++x) {
-      const std::size_t i = g.index({x, y});
-      master[i] = std::max(master[i], layer[i]);
-    }
+  if (b.empty()) return;
+  const auto run = static_cast<std::size_t>(b.max_x - b.min_x + 1);
+  for (int y = b.min_y; y <= b.max_y; ++y) {
+    const std::size_t row = g.index({b.min_x, y});
+    std::uint8_t* out = master.data() + row;
+    const std::uint8_t* in = layer.data() + row;
+    for (std::size_t i = 0; i < run; ++i) out[i] = std::max(out[i], in[i]);
+  }
 }
+
+/// A square stamp of costs by cell offset, made from a table indexed by the squared offset
+/// dx² + dy² (0 past the table's end), and applied by maximum. Rows are contiguous, so
+/// applying it is a byte-wise max over runs of cells (which the compiler vectorises).
+class OffsetStamp {
+ public:
+  OffsetStamp() = default;
+  OffsetStamp(int radius, std::span<const std::uint8_t> by_squared_offset)
+      : radius_(radius), side_(2 * radius + 1), costs_(static_cast<std::size_t>(side_) * static_cast<std::size_t>(side_), 0) {
+    for (int dy = -radius; dy <= radius; ++dy)
+      for (int dx = -radius; dx <= radius; ++dx) {
+        const auto k = static_cast<std::size_t>(dx * dx + dy * dy);
+        if (k < by_squared_offset.size()) costs_[offset(dx, dy)] = by_squared_offset[k];
+      }
+  }
+  [[nodiscard]] int radius() const { return radius_; }
+  /// grid = max(grid, the stamp centred on `centre`) over the cells of `box`, which must lie
+  /// in the grid.
+  void maxInto(std::span<std::uint8_t> grid, const GridGeometry& g, Cell centre, const CellBounds& box) const {
+    const CellBounds o = CellBounds::around(centre, radius_).intersection(box);
+    if (o.empty()) return;
+    const auto run = static_cast<std::size_t>(o.max_x - o.min_x + 1);
+    for (int y = o.min_y; y <= o.max_y; ++y) {
+      std::uint8_t* out = grid.data() + g.index({o.min_x, y});
+      const std::uint8_t* in = costs_.data() + offset(o.min_x - centre.x, y - centre.y);
+      for (std::size_t i = 0; i < run; ++i) out[i] = std::max(out[i], in[i]);
+    }
+  }
+
+ private:
+  [[nodiscard]] std::size_t offset(int dx, int dy) const {
+    return static_cast<std::size_t>(dy + radius_) * static_cast<std::size_t>(side_) + static_cast<std::size_t>(dx + radius_);
+  }
+  int radius_ = 0, side_ = 1;
+  std::vector<std::uint8_t> costs_ = {0};
+};
 
 /// A layer that contributes to the master by maximum. Implement it to add your own.
 class SemanticLayer {
@@ -238,7 +277,7 @@ class SocialLayer final : public SemanticLayer {
     SocialEntity entity;
     Cell cell;
     CellBounds box;                 // clipped footprint
-    std::vector<std::uint8_t> table;  // cost by squared cell offset dx² + dy²
+    OffsetStamp stamp;              // cost by cell offset
   };
   Stamp* find(int id) {
     for (Stamp& s : entities_)
@@ -247,9 +286,10 @@ class SocialLayer final : public SemanticLayer {
   }
   void rebuildTable(Stamp& s) const {
     const int r = g_.cellsFor(s.entity.inflation_radius);
-    s.table.assign(static_cast<std::size_t>(2 * r * r + 1), cost::kFree);
-    for (std::size_t k = 0; k < s.table.size(); ++k)
-      s.table[k] = costAtDistance(s.entity, std::sqrt(static_cast<double>(k)) * g_.resolution);
+    std::vector<std::uint8_t> table(static_cast<std::size_t>(2 * r * r + 1), cost::kFree);  // by squared offset
+    for (std::size_t k = 0; k < table.size(); ++k)
+      table[k] = costAtDistance(s.entity, std::sqrt(static_cast<double>(k)) * g_.resolution);
+    s.stamp = OffsetStamp(r, table);
   }
   void place(Stamp& s) {
     s.cell = g_.cellOf(s.entity.position);
@@ -263,17 +303,7 @@ class SocialLayer final : public SemanticLayer {
       const CellBounds b = g_.clip(box);
       for (int y = b.min_y; y <= b.max_y; ++y)
         std::fill_n(grid_.begin() + static_cast<std::ptrdiff_t>(g_.index({b.min_x, y})), b.max_x - b.min_x + 1, cost::kFree);
-      for (const Stamp& s : entities_) {
-        const CellBounds o = s.box.intersection(b);
-        for (int y = o.min_y; y <= o.max_y; ++y)
-          for (int x = o.min_x; x <= o.max_x; ++x) {
-            const auto dx = static_cast<std::size_t>(std::abs(x - s.cell.x)), dy = static_cast<std::size_t>(std::abs(y - s.cell.y));
-            const std::size_t k = dx * dx + dy * dy;
-            if (k >= s.table.size()) continue;
-            std::uint8_t& cell = grid_[g_.index({x, y})];
-            cell = std::max(cell, s.table[k]);
-          }
-      }
+      for (const Stamp& s : entities_) s.stamp.maxInto(grid_, g_, s.cell, s.box.intersection(b));
     }
   }
 
@@ -393,6 +423,7 @@ class LayeredCostmap {
     inflation_table_.resize(static_cast<std::size_t>(2 * r * r + 1));
     for (std::size_t k = 0; k < inflation_table_.size(); ++k)
       inflation_table_[k] = inflationCost(std::sqrt(static_cast<double>(k)) * g_.resolution);
+    inflation_stamp_ = OffsetStamp(r, inflation_table_);
     rasteriseStatic(scene);
     std::copy(static_.begin(), static_.end(), master_.begin());
   }
@@ -479,11 +510,13 @@ class LayeredCostmap {
     for (const CellBounds& box : boxes.boxes()) {
       const CellBounds b = g_.clip(box);
       if (b.empty()) continue;
-      for (int y = b.min_y; y <= b.max_y; ++y)
-        for (int x = b.min_x; x <= b.max_x; ++x) {
-          const std::size_t i = g_.index({x, y});
-          master_[i] = std::max({static_[i], obstacle_[i], dynamic_inflation_[i]});
-        }
+      const auto run = static_cast<std::size_t>(b.max_x - b.min_x + 1);
+      for (int y = b.min_y; y <= b.max_y; ++y) {
+        const std::size_t row = g_.index({b.min_x, y});
+        std::uint8_t* out = master_.data() + row;
+        const std::uint8_t *st = static_.data() + row, *ob = obstacle_.data() + row, *dyn = dynamic_inflation_.data() + row;
+        for (std::size_t i = 0; i < run; ++i) out[i] = std::max(std::max(st[i], ob[i]), dyn[i]);
+      }
       social_.maxInto(master_, g_, b);
       regions_.maxInto(master_, g_, b);
       for (const auto& layer : custom_) layer->maxInto(master_, g_, b);
@@ -655,19 +688,7 @@ class LayeredCostmap {
     for (int y = box.min_y; y <= box.max_y; ++y)
       std::fill_n(dynamic_inflation_.begin() + static_cast<std::ptrdiff_t>(g_.index({box.min_x, y})),
                   box.max_x - box.min_x + 1, cost::kFree);
-    const int r = inflation_radius_cells_;
-    for (const std::uint32_t li : lethal_cells_) {
-      const Cell c = g_.cellAt(li);
-      const CellBounds o = CellBounds::around(c, r).intersection(box);
-      for (int y = o.min_y; y <= o.max_y; ++y)
-        for (int x = o.min_x; x <= o.max_x; ++x) {
-          const auto dx = static_cast<std::size_t>(std::abs(x - c.x)), dy = static_cast<std::size_t>(std::abs(y - c.y));
-          const std::size_t k = dx * dx + dy * dy;
-          if (k >= inflation_table_.size()) continue;
-          std::uint8_t& v = dynamic_inflation_[g_.index({x, y})];
-          v = std::max(v, inflation_table_[k]);
-        }
-    }
+    for (const std::uint32_t li : lethal_cells_) inflation_stamp_.maxInto(dynamic_inflation_, g_, g_.cellAt(li), box);
   }
 
   GridGeometry g_;
@@ -675,6 +696,7 @@ class LayeredCostmap {
   ObstacleParams obstacle_params_;
   std::vector<std::uint8_t> static_, obstacle_, dynamic_inflation_, master_;
   std::vector<std::uint8_t> inflation_table_;  // by squared cell distance
+  OffsetStamp inflation_stamp_;                // the same, by cell offset
   int inflation_radius_cells_ = 0;
   std::vector<std::uint32_t> stamp_;
   std::uint32_t generation_ = 0;

@@ -21,6 +21,12 @@ inline constexpr double kTwoPi = 2.0 * std::numbers::pi;
 /// Wraps an angle to (−π, π]. Exact for any finite input (uses std::remainder, no loops);
 /// a non-finite input is returned unchanged (NaN stays NaN, so callers can detect it).
 inline double wrapAngle(double angle) {
+  // Fast paths, the same values as std::remainder below (a hot spot: every atan2 comes
+  // through here). Within (−π, π] the remainder is the angle itself. Within (π, 2.5π) the
+  // quotient is ±1 and angle ∓ 2π is exact (Sterbenz: 2π/2 ≤ |angle| ≤ 2·2π).
+  if (angle > -kPi && angle <= kPi) return angle;
+  if (angle > kPi && angle < 2.5 * kPi) return angle - kTwoPi;
+  if (angle < -kPi && angle > -2.5 * kPi) return angle == -kTwoPi ? -0.0 : angle + kTwoPi;  // remainder keeps the sign
   if (!std::isfinite(angle)) return angle;
   double a = std::remainder(angle, kTwoPi);  // in [−π, π]
   if (a <= -kPi) a += kTwoPi;                // −π maps to +π: the interval is half-open
