@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <vector>
 
@@ -332,4 +333,27 @@ TEST_CASE("obstacle layer equals a reference that walks every beam", "[core][cos
   }
   CHECK(marked > 1000);  // the comparison saw marks, not an empty grid
   CHECK(differences == 0);
+}
+
+TEST_CASE("an offset stamp raises cells by its table of squared offsets, clipped to the box", "[core][costmap]") {
+  // Radius 2, table by dx² + dy²: 0 → 9, 1 → 7, 2 → 5, 4 → 3; 5 and beyond are past its end.
+  const std::vector<std::uint8_t> table{9, 7, 5, 1, 3};
+  const lisn::OffsetStamp stamp(2, table);
+  const GridGeometry g{1.0, Vec2(0, 0), 6, 5};
+  std::vector<std::uint8_t> grid(g.cellCount(), 4);  // everything starts at 4
+  // Centred on (1, 1), applied in x ∈ [0, 5], y ∈ [1, 4]: the row y = 0 is outside the box.
+  stamp.maxInto(grid, g, Cell{1, 1}, CellBounds{0, 1, 5, 4});
+  const auto at = [&](int x, int y) { return static_cast<int>(grid[g.index({x, y})]); };
+  CHECK(at(1, 1) == 9);
+  CHECK(at(0, 1) == 7);
+  CHECK(at(2, 1) == 7);
+  CHECK(at(1, 2) == 7);
+  CHECK(at(2, 2) == 5);
+  CHECK(at(0, 2) == 5);
+  CHECK(at(3, 1) == 4);  // offset (2, 0): table[4] = 3 < 4, the max keeps 4
+  CHECK(at(1, 3) == 4);  // offset (0, 2): the same
+  CHECK(at(3, 2) == 4);  // offset (2, 1): k = 5, past the table
+  CHECK(at(1, 0) == 4);  // outside the box
+  CHECK(at(4, 1) == 4);  // outside the stamp
+  CHECK(at(1, 4) == 4);
 }
