@@ -270,11 +270,11 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     }
     const Vec2 row_start = pos + d * fwd + (d * (cx - 0.5) / f) * left;
     const Vec2 row_step = -(d / f) * left;
-    const double haze = std::min(0.45, d / 45.0);
+    const int haze = mixWeight(std::min(0.45, d / 45.0));  // im.fog's, once per row
     const float depth = static_cast<float>(d);
     for (int u = 0; u < W; ++u) {
       int region = -1;
-      const Rgb c = mix(im.floorAt(row_start + static_cast<double>(u) * row_step, &region), im.haze, haze);
+      const Rgb c = mixFixed(im.floorAt(row_start + static_cast<double>(u) * row_step, &region), im.haze, haze);
       const std::size_t i = out.index(u, v);
       out.depth[i] = depth;
       out.instance[i] = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
@@ -289,6 +289,29 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     for (std::size_t k = 0; k < o.spec->footprint.size(); ++k)
       dynamic.push_back({o.pose.toWorld(o.spec->footprint[k]), o.pose.toWorld(o.spec->footprint[(k + 1) % o.spec->footprint.size()]),
                          0.0, o.spec->height_m, c, o.id, -1});
+  }
+  // Which columns each static surface can show: a surface wholly in front of the camera
+  // spans the columns between its end points' projections. Outside them (with two columns
+  // of slack) a ray misses it, unless it runs nearly along the surface, where raySegment's
+  // rounding is not small next to the slack; such rays are still tested.
+  struct ColumnSpan {
+    int first, last;
+  };
+  constexpr double kBehind = 0.05;   // m: end points this close to the camera plane span every column
+  constexpr double kGrazing = 1e-3;  // |sin| of the ray–surface angle below which the ray is tested anyway
+  std::vector<ColumnSpan> column_span(im.surfaces.size());  // local: one Renderer serves many threads
+  for (std::size_t k = 0; k < im.surfaces.size(); ++k) {
+    const Surface& s = im.surfaces[k];
+    const Vec2 ra = out.pose.toLocal(s.a), rb = out.pose.toLocal(s.b);
+    ColumnSpan& span = column_span[k];
+    span = {0, W - 1};
+    if (ra.x() < -kBehind && rb.x() < -kBehind) {
+      span = {W, -1};  // behind the camera: no column
+    } else if (ra.x() > kBehind && rb.x() > kBehind) {
+      const double ua = cx - f * ra.y() / ra.x() - 0.5, ub = cx - f * rb.y() / rb.x() - 0.5;
+      span = {static_cast<int>(std::floor(std::max(-2.0, std::min(ua, ub)))) - 2,
+              static_cast<int>(std::ceil(std::min(W + 2.0, std::max(ua, ub)))) + 2};
+    }
   }
   for (int u = 0; u < W; ++u) {
     const double off = std::atan2(cx - (u + 0.5), f);
@@ -313,7 +336,15 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
         write(u, v, d - (s.sign >= 0 ? 0.02 : 0.0), c, s.instance);
       }
     };
-    for (const Surface& s : im.surfaces) column(s);
+    for (std::size_t k = 0; k < im.surfaces.size(); ++k) {
+      const Surface& s = im.surfaces[k];
+      if (u < column_span[k].first || u > column_span[k].last) {
+        const Vec2 e = s.b - s.a;
+        const double along = std::abs(dir.x() * e.y() - dir.y() * e.x());  // raySegment's denominator
+        if (along > kGrazing * e.norm()) continue;
+      }
+      column(s);
+    }
     for (const Surface& s : dynamic) column(s);
   }
 

@@ -38,11 +38,9 @@ Rgb shade(Rgb c, double f) {
   return {s(c.r), s(c.g), s(c.b)};
 }
 
-Rgb mix(Rgb a, Rgb b, double t) {
-  const int k = static_cast<int>(std::clamp(std::lround(t * 256.0), 0L, 256L));
-  auto m = [k](std::uint8_t x, std::uint8_t y) { return static_cast<std::uint8_t>(x + (((y - x) * k + 128) >> 8)); };
-  return {m(a.r, b.r), m(a.g, b.g), m(a.b, b.b)};
-}
+int mixWeight(double t) { return static_cast<int>(std::clamp(std::lround(t * 256.0), 0L, 256L)); }
+
+Rgb mix(Rgb a, Rgb b, double t) { return mixFixed(a, b, mixWeight(t)); }
 
 Image::Image(int w, int h, Rgb fill) : width(w), height(h), rgb(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3) {
   for (std::size_t i = 0; i < rgb.size(); i += 3) rgb[i] = fill.r, rgb[i + 1] = fill.g, rgb[i + 2] = fill.b;

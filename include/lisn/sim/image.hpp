@@ -24,8 +24,15 @@ struct Rgb {
 Rgb parseColor(std::string_view hex);
 /// `c` scaled by `factor` (0–1+), clamped.
 Rgb shade(Rgb c, double factor);
-/// `a` blended toward `b` by t ∈ [0, 1].
+/// `a` blended toward `b` by t ∈ [0, 1] (quantised to 1/256: mixFixed(a, b, mixWeight(t))).
 Rgb mix(Rgb a, Rgb b, double t);
+/// t ∈ [0, 1] as mix's fixed-point weight in [0, 256], for blending many pixels by one t.
+int mixWeight(double t);
+/// `a` blended toward `b` by k/256, k from mixWeight.
+inline Rgb mixFixed(Rgb a, Rgb b, int k) {
+  auto m = [k](std::uint8_t x, std::uint8_t y) { return static_cast<std::uint8_t>(x + (((y - x) * k + 128) >> 8)); };
+  return {m(a.r, b.r), m(a.g, b.g), m(a.b, b.b)};
+}
 
 /// An 8-bit RGB image, row-major, top row first.
 struct Image {
