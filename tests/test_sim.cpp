@@ -7,9 +7,12 @@
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
 #include "scenes.hpp"
+#include "../src/sim/ray_index.hpp"
 
 #include <catch2/catch.hpp>
 
+#include <bit>
+#include <cstdint>
 #include <limits>
 #include <thread>
 
@@ -304,4 +307,45 @@ TEST_CASE("pedestrian social range: a neighbour grid that changes nothing within
     if (std::isfinite(range)) CHECK(speed == 0.0);
     else CHECK(speed > 0.0);
   }
+}
+
+TEST_CASE("the LiDAR's inline edge test gives b2EdgeShape::RayCast's fractions bit for bit", "[sim][lidar]") {
+  lisn::Rng rng(11);
+  const auto coord = [&](double half) { return static_cast<float>(rng.uniform(-half, half)); };
+  std::size_t hits = 0, cases = 0, mismatches = 0;
+  for (int e = 0; e < 400; ++e) {
+    b2EdgeShape shape;
+    const b2Vec2 v1(coord(10), coord(10));
+    // Long, short, axis-aligned and degenerate (shorter than b2_epsilon) edges.
+    b2Vec2 v2 = e % 4 == 0 ? b2Vec2(coord(10), v1.y) : (e % 7 == 0 ? v1 + b2Vec2(1e-7f, 0.0f) : b2Vec2(coord(10), coord(10)));
+    if (e % 5 == 0) shape.SetOneSided(v1, v1, v2, v2); else shape.SetTwoSided(v1, v2);
+    b2Transform xf;
+    if (e % 3 == 0) xf.SetIdentity(); else xf.Set(b2Vec2(coord(5), coord(5)), coord(3));
+    const auto edge = lisn::sim::detail::RayIndex::Edge::of(shape);
+    for (int r = 0; r < 500; ++r) {
+      b2RayCastInput in;
+      in.p1 = b2Vec2(coord(15), coord(15));
+      // Rays at random, to the ends and the middle of the edge (in the world), and along it.
+      const b2Vec2 w1 = b2Mul(xf, v1), w2 = b2Mul(xf, v2);
+      switch (r % 5) {
+        case 0: in.p2 = b2Vec2(coord(15), coord(15)); break;
+        case 1: in.p2 = in.p1 + 1.5f * (w1 - in.p1); break;
+        case 2: in.p2 = in.p1 + 1.5f * (w2 - in.p1); break;
+        case 3: in.p2 = in.p1 + 2.0f * (0.5f * (w1 + w2) - in.p1); break;
+        default: in.p1 = w1 - 0.5f * (w2 - w1); in.p2 = w2 + b2Vec2(coord(1e-3), coord(1e-3)); break;
+      }
+      in.maxFraction = 1.0f;
+      b2RayCastOutput out;
+      const bool box2d = shape.RayCast(&out, in, xf, 0);
+      const b2Vec2 q1 = b2MulT(xf.q, in.p1 - xf.p), q2 = b2MulT(xf.q, in.p2 - xf.p);
+      float fraction = -1.0f;
+      const bool ours = edge.rayCast(q1, q2 - q1, 1.0f, fraction);
+      ++cases;
+      if (box2d) ++hits;
+      if (box2d != ours || (box2d && std::bit_cast<std::uint32_t>(fraction) != std::bit_cast<std::uint32_t>(out.fraction))) ++mismatches;
+    }
+  }
+  CHECK(cases == 200000);
+  CHECK(hits > 40000);  // the cases are not all misses
+  CHECK(mismatches == 0);
 }

@@ -33,6 +33,19 @@ class RayIndex {
     statics_ = std::move(statics);
     stamp_.assign(statics_.size(), 0);
     if (statics_.empty()) return;
+    // Two-sided edges on one body (the walls and objects) are tested inline; anything else
+    // through its fixture.
+    inline_edges_ = true;
+    xf_ = statics_.front()->GetBody()->GetTransform();
+    edges_.clear();
+    for (b2Fixture* f : statics_) {
+      const b2Transform& t = f->GetBody()->GetTransform();
+      if (f->GetType() != b2Shape::e_edge || t.p.x != xf_.p.x || t.p.y != xf_.p.y || t.q.s != xf_.q.s || t.q.c != xf_.q.c) {
+        inline_edges_ = false;
+        break;
+      }
+      edges_.push_back(Edge::of(*static_cast<const b2EdgeShape*>(f->GetShape())));
+    }
     b2AABB all = box(statics_.front());
     for (b2Fixture* f : statics_) all.Combine(box(f));
     x0_ = static_cast<double>(all.lowerBound.x) - 2.0 * static_cast<double>(kPad);
@@ -59,20 +72,66 @@ class RayIndex {
   /// The least fraction in [0, 1] at which the ray p1 → p2 hits a static fixture, or 1.
   [[nodiscard]] float closestStatic(const b2Vec2& p1, const b2Vec2& p2) {
     float best = 1.0f;
-    walk(p1, p2, [&](b2Fixture* f, const b2RayCastInput& in) {
+    if (inline_edges_) {
+      // The ray in the edges' frame, as b2EdgeShape::RayCast puts it (the same for all).
+      const b2Vec2 q1 = b2MulT(xf_.q, p1 - xf_.p), q2 = b2MulT(xf_.q, p2 - xf_.p);
+      const b2Vec2 d = q2 - q1;
+      walk(p1, p2, [&](std::uint32_t i, const b2RayCastInput&) {
+        float fraction;
+        if (edges_[i].rayCast(q1, d, 1.0f, fraction) && fraction < best) best = fraction;
+        return best;
+      });
+      return best;
+    }
+    walk(p1, p2, [&](std::uint32_t i, const b2RayCastInput& in) {
       b2RayCastOutput out;
-      if (f->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
+      if (statics_[i]->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
       return best;
     });
     return best;
   }
 
+  /// b2EdgeShape::RayCast (Box2D 2.4.1) with the edge's constants computed once: the same
+  /// float operations in the same order, so the same fraction bit for bit (tested against
+  /// Box2D's own in test_sim.cpp). `p1` and `d` are in the edge's frame.
+  struct Edge {
+    b2Vec2 v1, v2, normal, r;
+    float rr = 0.0f;
+    bool one_sided = false;
+    static Edge of(const b2EdgeShape& shape) {
+      Edge e;
+      e.v1 = shape.m_vertex1;
+      e.v2 = shape.m_vertex2;
+      const b2Vec2 ev = e.v2 - e.v1;
+      e.normal = b2Vec2(ev.y, -ev.x);  // to the right, looking from v1 at v2
+      e.normal.Normalize();
+      e.r = e.v2 - e.v1;
+      e.rr = b2Dot(e.r, e.r);
+      e.one_sided = shape.m_oneSided;
+      return e;
+    }
+    bool rayCast(const b2Vec2& p1, const b2Vec2& d, float max_fraction, float& fraction) const {
+      const float numerator = b2Dot(normal, v1 - p1);
+      if (one_sided && numerator > 0.0f) return false;
+      const float denominator = b2Dot(normal, d);
+      if (denominator == 0.0f) return false;
+      const float t = numerator / denominator;
+      if (t < 0.0f || max_fraction < t) return false;
+      const b2Vec2 q = p1 + t * d;
+      if (rr == 0.0f) return false;
+      const float s = b2Dot(q - v1, r) / rr;
+      if (s < 0.0f || 1.0f < s) return false;
+      fraction = t;
+      return true;
+    }
+  };
+
   /// Whether any static fixture is hit by the segment p1 → p2.
   [[nodiscard]] bool anyStatic(const b2Vec2& p1, const b2Vec2& p2) {
     bool hit = false;
-    walk(p1, p2, [&](b2Fixture* f, const b2RayCastInput& in) {
+    walk(p1, p2, [&](std::uint32_t i, const b2RayCastInput& in) {
       b2RayCastOutput out;
-      hit = hit || f->RayCast(&out, in, 0);
+      hit = hit || statics_[i]->RayCast(&out, in, 0);
       return hit ? -1.0f : 1.0f;  // a negative bound stops the walk
     });
     return hit;
@@ -168,7 +227,7 @@ class RayIndex {
         const std::uint32_t i = items_[k];
         if (stamp_[i] == generation_) continue;
         stamp_[i] = generation_;
-        best = visit(statics_[i], in);
+        best = visit(i, in);
         if (best < 0.0f) return;
       }
       const double t_next = std::min(next_x, next_y);
@@ -185,6 +244,9 @@ class RayIndex {
   }
 
   std::vector<b2Fixture*> statics_;
+  bool inline_edges_ = false;  // every static is a two-sided or one-sided edge with transform xf_
+  b2Transform xf_;
+  std::vector<Edge> edges_;    // statics_'s shapes, when inline_edges_
   std::vector<std::uint32_t> stamp_;
   std::uint32_t generation_ = 0;
   std::vector<std::uint32_t> start_, items_;
