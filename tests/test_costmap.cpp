@@ -283,7 +283,8 @@ TEST_CASE("bad geometry is rejected", "[core][costmap]") {
 
 TEST_CASE("obstacle layer equals a reference that walks every beam", "[core][costmap]") {
   // The layer skips beams that pass near no mark; a plain reference walks them all. Moving
-  // sensor, moving "people" at every distance (some next to the sensor), misses, 720 beams.
+  // sensor, moving "people" at every distance (some next to the sensor, some scans among the
+  // last scan's marks), misses, 720 beams.
   const GridGeometry g = tenByTen();
   LayeredCostmap map(g, {});
   const lisn::ObstacleParams params{};
@@ -295,7 +296,12 @@ TEST_CASE("obstacle layer equals a reference that walks every beam", "[core][cos
   std::size_t differences = 0, marked = 0;
   for (int step = 0; step < 60; ++step) {
     // Every fifth scan from a cell corner, with beams through corners (0°, 45°, 90°, …).
-    const Vec2 sensor = step % 5 == 4 ? Vec2(3.0 + 0.1 * (step % 40), 5.0) : Vec2(3.0 + 4.0 * u(rng), 3.0 + 4.0 * u(rng));
+    // Every third, where the first person stood: last scan's marks lie next to the sensor.
+    Vec2 sensor = step % 5 == 4 ? Vec2(3.0 + 0.1 * (step % 40), 5.0) : Vec2(3.0 + 4.0 * u(rng), 3.0 + 4.0 * u(rng));
+    if (step % 3 == 2) {
+      sensor = people[0];
+      people[0] += Vec2(people[0].x() < 5.0 ? 1.5 : -1.5, 0.0);
+    }
     for (Vec2& p : people) p = (p + Vec2(u(rng) - 0.5, u(rng) - 0.5)).cwiseMax(Vec2(0.5, 0.5)).cwiseMin(Vec2(9.5, 9.5));
     for (int k = 0; k < 720; ++k) {
       const double a = -lisn::kPi + k * lisn::kPi / 360.0;

@@ -460,13 +460,13 @@ class LayeredCostmap {
       // cells it would visit are all free already, so the layer ends the same as walking it;
       // the order of its changes, which may differ, decides nothing).
       const int bin = angleBin(pseudoAngle(d));
-      if (!near_all_ && !(bin_near_[static_cast<std::size_t>(bin)] <= clear_len)) continue;
+      if (near_marks_.empty() && !(bin_near_[static_cast<std::size_t>(bin)] <= clear_len)) continue;
       const Vec2 end = origin + d * (clear_len / len);
       const Cell hit_cell = g_.cellOf(p);
       // Which of the marks near this beam its walk would visit, decided by where the segment
       // crosses their squares; only a crossing within a hair of a cell corner, where the
       // walk's rounding decides, falls back to the walk itself.
-      if (!near_all_ && clearByCrossing(origin, end, bin, hit, hit_cell)) continue;
+      if (clearByCrossing(origin, end, bin, hit, hit_cell)) continue;
       forEachCellOnSegment(g_, origin, end, [&](Cell c) {
         if (!g_.contains(c) || (hit && c == hit_cell)) return;
         setObstacle(g_.index(c), cost::kFree);
@@ -603,10 +603,11 @@ class LayeredCostmap {
   // Which beam directions pass near a LiDAR mark, and from how far on: every mark's 3×3-cell
   // block (a traversal strays at most one cell from its segment, at corners) as an interval of
   // angle bins seen from the origin, one bin of slack on each side, with the block's nearest
-  // distance less a cell. All directions when a block is next to the origin.
+  // distance less a cell. A block next to the origin spans no well-defined interval: such
+  // marks are listed apart, for every beam to test.
   static constexpr int kAngleBins = 512;
   void markBeamsNearMarks(const Vec2& origin) {
-    near_all_ = false;
+    near_marks_.clear();
     bin_near_.assign(kAngleBins, std::numeric_limits<double>::infinity());
     mark_bins_.clear();
     const double res = g_.resolution;
@@ -616,8 +617,8 @@ class LayeredCostmap {
       const Vec2 nearest = origin.cwiseMax(lo).cwiseMin(hi);
       const double dist = (nearest - origin).norm();
       if (dist < 2.0 * res) {
-        near_all_ = true;
-        return;
+        near_marks_.push_back(c);
+        continue;
       }
       // Bins from the first corner's less one to the last corner's plus one.
       const DirectionSpan dir = directionSpan(lo, hi, origin);
@@ -627,7 +628,7 @@ class LayeredCostmap {
         double& near = bin_near_[static_cast<std::size_t>(wrapBin(b))];
         near = std::min(near, dist - res);
       }
-      mark_bins_.push_back({li, first - 1, span + 2});
+      mark_bins_.push_back({c, first - 1, span + 2});
     }
     // Each bin's marks, as compressed rows.
     bin_start_.assign(kAngleBins + 1, 0);
@@ -641,7 +642,7 @@ class LayeredCostmap {
   }
   static int wrapBin(int b) { return (b % kAngleBins + kAngleBins) % kAngleBins; }
 
-  // Clears the marks in `bin` that forEachCellOnSegment(origin, end) would visit (not the
+  // Clears the marks in `bin`, and those next to the origin, that forEachCellOnSegment(origin, end) would visit (not the
   // hit cell), deciding each from the segment's crossing of its square in the walk's own cell
   // coordinates. Returns false, having changed nothing, when any decision is within a hair
   // (1e-9 of the segment) of a cell corner or of an end: there the walk's rounding decides.
@@ -651,21 +652,23 @@ class LayeredCostmap {
     const Vec2 rel = (origin - g_.origin) / g_.resolution;  // as forEachCellOnSegment computes them
     const double dx = d.x() / g_.resolution, dy = d.y() / g_.resolution;
     if (std::abs(dx) < 1e-6 || std::abs(dy) < 1e-6) return false;
+    const double inv_dx = 1.0 / dx, inv_dy = 1.0 / dy;
     const Cell start = g_.cellOf(origin), last = g_.cellOf(end);
     // The walk ends in `last`; the line's own end must agree, or rounding decides.
     if (std::floor(rel.x() + dx) != last.x || std::floor(rel.y() + dy) != last.y) return false;
     to_clear_.clear();
     const auto b = static_cast<std::size_t>(bin);
-    for (std::uint32_t k = bin_start_[b]; k < bin_start_[b + 1]; ++k) {
-      const std::uint32_t li = bin_items_[k];
-      const Cell c = g_.cellAt(li);
+    const std::size_t binned = bin_start_[b + 1] - bin_start_[b];
+    for (std::size_t k = 0; k < binned + near_marks_.size(); ++k) {  // the bin's marks, then the near ones
+      const Cell c = k < binned ? bin_items_[bin_start_[b] + k] : near_marks_[k - binned];
       if (hit && c == hit_cell) continue;
       bool visited;
       if (c == start || c == last) {
         visited = true;
       } else {
-        double tx0 = (c.x - rel.x()) / dx, tx1 = (c.x + 1 - rel.x()) / dx;
-        double ty0 = (c.y - rel.y()) / dy, ty1 = (c.y + 1 - rel.y()) / dy;
+        // By reciprocals: within an ulp or two of the quotients, far inside kHair.
+        double tx0 = (c.x - rel.x()) * inv_dx, tx1 = (c.x + 1 - rel.x()) * inv_dx;
+        double ty0 = (c.y - rel.y()) * inv_dy, ty1 = (c.y + 1 - rel.y()) * inv_dy;
         if (tx0 > tx1) std::swap(tx0, tx1);
         if (ty0 > ty1) std::swap(ty0, ty1);
         const double enter = std::max(tx0, ty0), exit = std::min(tx1, ty1);
@@ -675,9 +678,9 @@ class LayeredCostmap {
         else return false;  // a corner or an end: the walk decides
         if (visited && (std::abs(enter) < kHair || std::abs(enter - 1.0) < kHair || std::abs(exit - 1.0) < kHair)) return false;
       }
-      if (visited) to_clear_.push_back(li);
+      if (visited) to_clear_.push_back(g_.index(c));
     }
-    for (const std::uint32_t li : to_clear_) setObstacle(li, cost::kFree);
+    for (const std::size_t i : to_clear_) setObstacle(i, cost::kFree);
     return true;
   }
   // The bin of a pseudo-angle (wrapping: any real number is accepted).
@@ -704,12 +707,14 @@ class LayeredCostmap {
   std::vector<std::uint32_t> lethal_cells_;
   std::vector<double> bin_near_;  // per angle bin: the nearest LiDAR mark's block, m
   struct MarkBins {
-    std::uint32_t cell;
+    Cell cell;
     int first, span;  // bins first … first + span (wrapping)
   };
   std::vector<MarkBins> mark_bins_;
-  std::vector<std::uint32_t> bin_start_, bin_fill_, bin_items_, to_clear_;
-  bool near_all_ = false;
+  std::vector<std::uint32_t> bin_start_, bin_fill_;
+  std::vector<Cell> bin_items_;   // each bin's marks (cells, so that no index is divided per test)
+  std::vector<Cell> near_marks_;  // marks next to the scan's origin, in no bin
+  std::vector<std::size_t> to_clear_;
   std::vector<std::int32_t> lethal_slot_;
   DirtyBoxes obstacle_dirty_, pending_;
   SocialLayer social_;
