@@ -20,6 +20,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -182,21 +183,29 @@ int main(int argc, char** argv) {
   }
   out["rtf"] = rtf;
 
-  // 4. Crowd scaling in an open 60 m × 60 m hall.
-  Scene hall;
-  hall.name = "hall";
-  hall.bounds_min = Vec2(-31, -31);
-  hall.bounds_max = Vec2(31, 31);
-  const Vec2 c[4] = {Vec2(-30, -30), Vec2(30, -30), Vec2(30, 30), Vec2(-30, 30)};
-  for (int i = 0; i < 4; ++i) hall.walls.push_back({c[i], c[(i + 1) % 4]});
-  // With the neighbour grid (a 5 m social range) and with every pair (the default).
+  // 4. Crowd scaling in an open hall. Two series: a fixed 60 m × 60 m hall, where density
+  // grows with N (so the neighbours per person do too), and a hall that grows with N at one
+  // person per 20 m² (a busy lobby), where near-linear cost in N shows.
+  const auto hallOf = [](double half) {
+    Scene hall;
+    hall.name = "hall";
+    hall.bounds_min = Vec2(-half - 1, -half - 1);
+    hall.bounds_max = Vec2(half + 1, half + 1);
+    const Vec2 c[4] = {Vec2(-half, -half), Vec2(half, -half), Vec2(half, half), Vec2(-half, half)};
+    for (int i = 0; i < 4; ++i) hall.walls.push_back({c[i], c[(i + 1) % 4]});
+    return hall;
+  };
+  constexpr double kLobbyDensity = 0.05;  // people per m²
   Json crowd_rtf = Json::object(), crowd_step = Json::object(), crowd_rtf_all = Json::object();
+  Json crowd_rtf_density = Json::object(), crowd_step_density = Json::object();
   for (int n : {10, 50, 200, 1000}) {
-    for (const bool all_pairs : {false, true}) {
+    for (const int series : {0, 1, 2}) {  // fixed hall with the grid, fixed hall all pairs, constant density
+      const bool all_pairs = series == 1;
       if (all_pairs && n == 1000 && quick) continue;
+      const double half = series == 2 ? 0.5 * std::sqrt(n / kLobbyDensity) : 30.0;
       WorldConfig wc;
       if (!all_pairs) wc.pedestrian_social_range_m = 5.0;
-      World w(hall, {Vec2(0, 0), 0.0}, crowd(n, -28, 28, -28, 28), wc, 1);
+      World w(hallOf(half), {Vec2(0, 0), 0.0}, crowd(n, -half + 2, half - 2, -half + 2, half - 2), wc, 1);
       Figure f;
       const int k_steps = n >= 1000 ? (all_pairs ? 10 : 100) : (quick ? 200 : 500);
       for (int i = 0; i < k_steps; ++i) {
@@ -204,16 +213,20 @@ int main(int argc, char** argv) {
         w.step();
         f.add(us(WallClock::now() - t0));
       }
-      (all_pairs ? crowd_rtf_all : crowd_rtf)[std::to_string(n)] = 0.02e6 / f.q(0.5);
-      if (!all_pairs) crowd_step[std::to_string(n)] = f.json();
-      std::printf("%-44s %8.0f x  (%.0f us per 20 ms step)\n",
-                  ("crowd of " + std::to_string(n) + (all_pairs ? ", all pairs" : ", 5 m grid") + ": RTF").c_str(), 0.02e6 / f.q(0.5),
-                  f.q(0.5));
+      const std::string key = std::to_string(n);
+      const double rtf_value = 0.02e6 / f.q(0.5);
+      if (series == 0) crowd_rtf[key] = rtf_value, crowd_step[key] = f.json();
+      if (series == 1) crowd_rtf_all[key] = rtf_value;
+      if (series == 2) crowd_rtf_density[key] = rtf_value, crowd_step_density[key] = f.json();
+      const char* label[] = {", 60 m hall, 5 m grid", ", 60 m hall, all pairs", ", 1 per 20 m2, 5 m grid"};
+      std::printf("%-44s %8.0f x  (%.0f us per 20 ms step)\n", ("crowd of " + key + label[series]).c_str(), rtf_value, f.q(0.5));
     }
   }
   out["crowd_rtf"] = crowd_rtf;
   out["crowd_rtf_all_pairs"] = crowd_rtf_all;
   out["crowd_step_us"] = crowd_step;
+  out["crowd_rtf_constant_density"] = crowd_rtf_density;
+  out["crowd_step_us_constant_density"] = crowd_step_density;
 
   // 5. The full sweep, as a user runs it.
   if (!quick) {

@@ -600,11 +600,13 @@ class LayeredCostmap {
     }
   }
 
-  // Which beam directions pass near a LiDAR mark, and from how far on: every mark's 3×3-cell
-  // block (a traversal strays at most one cell from its segment, at corners) as an interval of
-  // angle bins seen from the origin, one bin of slack on each side, with the block's nearest
-  // distance less a cell. A block next to the origin spans no well-defined interval: such
-  // marks are listed apart, for every beam to test.
+  // Which beam directions pass near a LiDAR mark, and from how far on: every mark's square,
+  // padded by a hundredth of a cell (a walk visits only cells whose closed square its segment
+  // touches, up to rounding near 1e-12 cells: at a corner it may visit a side cell that the
+  // segment meets only at that corner), as an interval of angle bins seen from the origin,
+  // one bin of slack on each side, with the square's nearest distance less the padding. A
+  // square within a cell of the origin spans no well-conditioned interval: such marks are
+  // listed apart, for every beam to test.
   static constexpr int kAngleBins = 512;
   void markBeamsNearMarks(const Vec2& origin) {
     near_marks_.clear();
@@ -613,20 +615,23 @@ class LayeredCostmap {
     const double res = g_.resolution;
     for (const std::uint32_t li : lethal_cells_) {
       const Cell c = g_.cellAt(li);
-      const Vec2 lo = g_.origin + Vec2((c.x - 1) * res, (c.y - 1) * res), hi = lo + Vec2(3 * res, 3 * res);
+      const double pad = 0.01 * res;
+      const Vec2 lo = g_.origin + Vec2(c.x * res - pad, c.y * res - pad), hi = lo + Vec2(res + 2 * pad, res + 2 * pad);
       const Vec2 nearest = origin.cwiseMax(lo).cwiseMin(hi);
       const double dist = (nearest - origin).norm();
-      if (dist < 2.0 * res) {
+      if (dist < res) {
         near_marks_.push_back(c);
         continue;
       }
+      // Beyond every beam's clearing length: no walk can reach its cell (left-behind marks).
+      if (dist > obstacle_params_.raytrace_max_range) continue;
       // Bins from the first corner's less one to the last corner's plus one.
       const DirectionSpan dir = directionSpan(lo, hi, origin);
       const int first = angleBin(dir.centre + dir.lo);
       const int span = wrapBin(angleBin(dir.centre + dir.hi) - first);
       for (int b = first - 1; b <= first + span + 1; ++b) {
         double& near = bin_near_[static_cast<std::size_t>(wrapBin(b))];
-        near = std::min(near, dist - res);
+        near = std::min(near, dist - pad);
       }
       mark_bins_.push_back({c, first - 1, span + 2});
     }
