@@ -68,6 +68,9 @@ struct World::Impl : public b2ContactListener {
 
   // Static segments (walls and object outlines) for the pedestrians' obstacle force.
   std::vector<std::pair<Vec2, Vec2>> segments;
+  // Each segment's box grown by pedestrian_obstacle_range_m (and 1e-9 m for rounding): a
+  // pedestrian outside it is farther than the range, so the segment can be skipped.
+  std::vector<std::pair<Vec2, Vec2>> segment_reach;
   std::vector<std::string> static_names;  // by static index: wall or object name
 
   // Ray casts (LiDAR, castRay, lineOfSight): the static fixtures indexed once, the moving
@@ -230,6 +233,8 @@ struct World::Impl : public b2ContactListener {
     std::vector<b2Fixture*> statics;
     for (b2Fixture* f = static_body->GetFixtureList(); f; f = f->GetNext()) statics.push_back(f);
     static_rays.build(std::move(statics));
+    const Vec2 reach = Vec2::Constant(config.pedestrian_obstacle_range_m + 1e-9);
+    for (const auto& [a, b] : segments) segment_reach.emplace_back(a.cwiseMin(b) - reach, a.cwiseMax(b) + reach);
     for (b2Body* b : object_bodies) moving.push_back({b->GetFixtureList(), b2AABB{}, {}});
     for (b2Body* b : pedestrian_bodies) moving.push_back({b->GetFixtureList(), b2AABB{}, {}});
   }
@@ -294,7 +299,10 @@ struct World::Impl : public b2ContactListener {
         self.goal_radius = 0.0;  // the route's radius decides arrival, below
       }
       obstacle_points.clear();
-      for (const auto& [a, b] : segments) {
+      for (std::size_t k = 0; k < segments.size(); ++k) {
+        const auto& [lo, hi] = segment_reach[k];
+        if (p.position.x() < lo.x() || p.position.y() < lo.y() || p.position.x() > hi.x() || p.position.y() > hi.y()) continue;
+        const auto& [a, b] = segments[k];
         const Vec2 q = closestPointOnSegment(p.position, a, b);
         if ((q - p.position).squaredNorm() < range * range) obstacle_points.push_back(q);
       }
