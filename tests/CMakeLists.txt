@@ -22,12 +22,17 @@ target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulat
                       PkgConfig::HTTPLIB Threads::Threads lisn_warnings)
 catch_discover_tests(lisn_tests)
 
-# Its own executable: it replaces the global operator new to count allocations.
-add_executable(lisn_alloc_tests test_allocation.cpp)
-target_link_libraries(lisn_alloc_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
-# GCC 12 cannot see that the replaced operator new pairs with the replaced delete.
-target_compile_options(lisn_alloc_tests PRIVATE -Wno-mismatched-new-delete)
-catch_discover_tests(lisn_alloc_tests)
+# Its own executable: it replaces the global operator new to count allocations. Not in a
+# sanitizer build: ASan's own operator new serves the shared libraries there, so even listing
+# the tests reports an alloc-dealloc mismatch.
+string(TOUPPER "${CMAKE_BUILD_TYPE}" lisn_build_type)
+if(NOT "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${lisn_build_type}}" MATCHES "-fsanitize=")
+  add_executable(lisn_alloc_tests test_allocation.cpp)
+  target_link_libraries(lisn_alloc_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
+  # GCC 12 cannot see that the replaced operator new pairs with the replaced delete.
+  target_compile_options(lisn_alloc_tests PRIVATE -Wno-mismatched-new-delete)
+  catch_discover_tests(lisn_alloc_tests)
+endif()
 
 # The consumer: an outside project builds against LISN via find_package (from an installed
 # prefix) and via add_subdirectory (from the source tree).
