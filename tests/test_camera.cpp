@@ -112,6 +112,32 @@ TEST_CASE("rendering is deterministic and ids are stable", "[sim][camera][determ
   CHECK(encodePng(fa.image) == encodePng(fb.image));
 }
 
+TEST_CASE("a depth-and-instance render fills the same buffers and no image", "[sim][camera]") {
+  // Every task's first start (people in view in all but Public Area's): the buffers
+  // perception reads are the full render's, value for value.
+  int with_people = 0;
+  for (const char* name : {"follow_doctor", "reception_desk", "public_area", "forklift_careful"}) {
+    INFO(name);
+    const Task task = findTask(name);
+    const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
+    World world(task.scene, ic.robot_start, ic.pedestrians, WorldConfig{}, 1);
+    for (int k = 0; k < 50; ++k) world.step();  // people move into view
+    Renderer renderer(task.scene);
+    CameraFrame full, bare;
+    bare.image = Image(4, 4);  // a stale image from an earlier frame must not survive
+    renderer.renderCamera(world, CameraSpec{}, full);
+    renderer.renderCamera(world, CameraSpec{}, bare, Renderer::Fill::kDepthAndInstance);
+    CHECK(bare.depth == full.depth);
+    CHECK(bare.instance == full.instance);
+    CHECK(bare.image.width == 0);
+    CHECK(bare.image.rgb.empty());
+    CHECK(full.image.width == 640);
+    with_people += std::count_if(full.instance.begin(), full.instance.end(), [](std::int32_t id) { return id > 0 && id < 1000; }) > 0;
+    CHECK(countId(full, instance::kWall) > 0);
+  }
+  CHECK(with_people == 3);  // the comparison covered people, not only walls and floor
+}
+
 TEST_CASE("the yellow-line zones are visible from the start of Forklift Carefully", "[sim][camera]") {
   const Task task = findTask("forklift_careful");
   const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);

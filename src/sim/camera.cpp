@@ -237,26 +237,32 @@ Vec2 CameraFrame::pixelToWorld(double u, double forward_depth) const {
   return pose.toWorld(Vec2(forward_depth, lateral));
 }
 
-void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out) const {
+void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out, Fill fill) const {
   const Impl& im = *impl_;
   out.spec = spec;
   out.time_s = world.time();
   out.pose = world.robot().pose;
   const int W = spec.width, H = spec.height;
-  if (out.image.width != W || out.image.height != H) out.image = Image(W, H);
+  const bool colour = fill == Fill::kAll;
+  if (!colour) {
+    out.image = Image();
+  } else if (out.image.width != W || out.image.height != H) {
+    out.image = Image(W, H);
+  }
   const std::size_t n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
   out.depth.assign(n, std::numeric_limits<float>::infinity());
   out.instance.assign(n, instance::kNone);
   const double f = out.focal(), cx = 0.5 * W, horizon = out.horizonRow(), cam_h = spec.height_m;
   const Vec2 pos = out.pose.position, fwd = out.pose.heading(), left = leftNormal(fwd);
 
-  auto write = [&](int u, int v, double d, Rgb c, std::int32_t id) {
+  // `c` is called only for the pixels that are written, and only when colour is wanted.
+  auto write = [&](int u, int v, double d, auto&& c, std::int32_t id) {
     if (u < 0 || v < 0 || u >= W || v >= H) return;
     const std::size_t i = out.index(u, v);
     if (!(d < out.depth[i])) return;
     out.depth[i] = static_cast<float>(d);
     out.instance[i] = id;
-    out.image.set(u, v, c);
+    if (colour) out.image.set(u, v, c());
   };
 
   // Ceiling, then floor casting below the horizon. Along a row the depth is constant and the
@@ -265,7 +271,8 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const double below = v + 0.5 - horizon;
     const double d = below > 0 ? f * cam_h / below : std::numeric_limits<double>::infinity();
     if (!(d < spec.max_depth_m)) {
-      for (int u = 0; u < W; ++u) out.image.set(u, v, im.ceiling);
+      if (colour)
+        for (int u = 0; u < W; ++u) out.image.set(u, v, im.ceiling);
       continue;
     }
     const Vec2 row_start = pos + d * fwd + (d * (cx - 0.5) / f) * left;
@@ -274,11 +281,11 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const float depth = static_cast<float>(d);
     for (int u = 0; u < W; ++u) {
       int region = -1;
-      const Rgb c = mixFixed(im.floorAt(row_start + static_cast<double>(u) * row_step, &region), im.haze, haze);
+      const Rgb floor = im.floorAt(row_start + static_cast<double>(u) * row_step, &region);
       const std::size_t i = out.index(u, v);
       out.depth[i] = depth;
       out.instance[i] = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
-      out.image.set(u, v, c);
+      if (colour) out.image.set(u, v, mixFixed(floor, im.haze, haze));
     }
   }
 
@@ -326,13 +333,13 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
       const int v1 = std::min(H - 1, static_cast<int>(std::floor(horizon - f * (s.z0 - cam_h) / d - 0.5)));
       const Vec2 e = (s.b - s.a).normalized();
       const double incidence = std::abs(dir.x() * e.y() - dir.y() * e.x());  // |cos| to the normal
-      const Rgb lit = im.fog(shade(s.color, 0.72 + 0.28 * incidence), d);
+      const Rgb lit = colour ? im.fog(shade(s.color, 0.72 + 0.28 * incidence), d) : Rgb{};
       for (int v = v0; v <= v1; ++v) {
-        Rgb c = lit;
-        if (s.sign >= 0) {
+        auto c = [&] {
+          if (s.sign < 0) return lit;
           const double z = cam_h - (v + 0.5 - horizon) * d / f;
-          c = im.fog(im.signColor(s, along, (s.z1 - z) / (s.z1 - s.z0)), d);
-        }
+          return im.fog(im.signColor(s, along, (s.z1 - z) / (s.z1 - s.z0)), d);
+        };
         write(u, v, d - (s.sign >= 0 ? 0.02 : 0.0), c, s.instance);
       }
     };
@@ -361,7 +368,7 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
       const int v1 = static_cast<int>(std::floor(horizon - f * (z0 - cam_h) / d - 0.5));
       const Rgb lit = im.fog(c, d);
       for (int v = std::max(0, v0); v <= std::min(H - 1, v1); ++v)
-        for (int u = std::max(0, u0); u <= std::min(W - 1, u1); ++u) write(u, v, depth, lit, p.id);
+        for (int u = std::max(0, u0); u <= std::min(W - 1, u1); ++u) write(u, v, depth, [&] { return lit; }, p.id);
     };
     part(-0.17, -0.03, 0.0, 0.9, look.legs, d);
     part(0.03, 0.17, 0.0, 0.9, look.legs, d);
@@ -374,7 +381,7 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const double hu = cx - f * rel.y() / d, hv = horizon - f * (1.6 - cam_h) / d, hr = f * 0.11 / d;
     for (int v = std::max(0, static_cast<int>(hv - hr)); v <= std::min(H - 1, static_cast<int>(hv + hr)); ++v)
       for (int u = std::max(0, static_cast<int>(hu - hr)); u <= std::min(W - 1, static_cast<int>(hu + hr)); ++u)
-        if ((u + 0.5 - hu) * (u + 0.5 - hu) + (v + 0.5 - hv) * (v + 0.5 - hv) <= hr * hr) write(u, v, d - 0.02, im.fog(look.skin, d), p.id);
+        if ((u + 0.5 - hu) * (u + 0.5 - hu) + (v + 0.5 - hv) * (v + 0.5 - hv) <= hr * hr) write(u, v, d - 0.02, [&] { return im.fog(look.skin, d); }, p.id);
     if (look.hat) part(-0.13, 0.13, 1.66, 1.76, *look.hat, d - 0.03);
     if (look.cart) {
       part(0.35, 0.8, 0.0, 0.95, Rgb{127, 140, 141}, d - 0.05);

@@ -386,7 +386,9 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.robot = robot;
       obs.params = &controller.params();
       CameraFrame frame;
-      renderer->renderCamera(world, config.camera, frame);
+      // Only a view sent or kept needs colour; perception reads depth and instances.
+      const bool view_wanted = config.encode_view || config.keep_views;
+      renderer->renderCamera(world, config.camera, frame, view_wanted ? Renderer::Fill::kAll : Renderer::Fill::kDepthAndInstance);
       if (config.fast_loop == FastLoop::kWaypointTracker) {
         obs.candidates = navigableCandidates(frame, config.vlm_nav_candidates);
       }

@@ -96,9 +96,13 @@ class Renderer {
 
   /// The scene it draws (by reference: the Scene must outlive the Renderer).
   [[nodiscard]] const Scene& scene() const;
+  /// What a render fills: everything, or only the depth and instance buffers (perception
+  /// reads nothing else; out.image is then left empty, 0 × 0).
+  enum class Fill { kAll, kDepthAndInstance };
   /// Renders the robot's view in `world` into `out` (reusing its storage). Const and free of
-  /// hidden state: one Renderer may serve many episodes and threads at once.
-  void renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out) const;
+  /// hidden state: one Renderer may serve many episodes and threads at once. The depth and
+  /// instance buffers are the same whatever `fill` says.
+  void renderCamera(const World& world, const CameraSpec& spec, CameraFrame& out, Fill fill = Fill::kAll) const;
   /// The map from above, the robot, people with names, optional path and costmap.
   [[nodiscard]] Image renderTopDown(const World& world, const TopDownOptions& options = {}) const;
   /// The floor colour and region (−1: none) at a map point, as the camera sees it.
