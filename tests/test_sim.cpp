@@ -349,3 +349,33 @@ TEST_CASE("the LiDAR's inline edge test gives b2EdgeShape::RayCast's fractions b
   CHECK(hits > 40000);  // the cases are not all misses
   CHECK(mismatches == 0);
 }
+
+TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scenes", "[sim][lidar]") {
+  // World::scan tests each beam against the static edges binned by direction for the scan's
+  // origin (the fan); World::castRay walks the grid. Both must give Box2D's fraction.
+  lisn::Rng rng(5);
+  std::size_t beams = 0, hits = 0, mismatches = 0;
+  for (const char* name : {"follow_doctor", "forklift_hurry"}) {
+    const Task task = findTask(name);
+    const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
+    for (int k = 0; k < 12; ++k) {
+      const Vec2 lo = task.scene.bounds_min, hi = task.scene.bounds_max;
+      const lisn::Pose2 start{Vec2(rng.uniform(lo.x(), hi.x()), rng.uniform(lo.y(), hi.y())), rng.uniform(-3.1, 3.1)};
+      World world(task.scene, start, ic.pedestrians, WorldConfig{}, 1);
+      for (int s = 0; s < 20; ++s) world.step();  // people and objects move off their starts
+      LidarScan scan;
+      world.scan(scan);
+      const LidarSpec& l = world.config().lidar;
+      const double step = l.fov_rad / (l.beams - 1), first = scan.origin.yaw - l.fov_rad / 2.0;
+      for (int i = 0; i < l.beams; ++i) {
+        const double single = world.castRay(scan.origin.position, first + step * i, l.range_m, true);
+        ++beams;
+        hits += single < l.range_m;
+        mismatches += static_cast<float>(single) != scan.ranges[static_cast<std::size_t>(i)];
+      }
+    }
+  }
+  CHECK(beams == 24u * 720u);
+  CHECK(hits > beams / 2);
+  CHECK(mismatches == 0);
+}

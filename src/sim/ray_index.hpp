@@ -46,6 +46,9 @@ class RayIndex {
       }
       edges_.push_back(Edge::of(*static_cast<const b2EdgeShape*>(f->GetShape())));
     }
+    boxes_.clear();
+    for (b2Fixture* f : statics_) boxes_.push_back(box(f));
+    fan_ready_ = false;
     b2AABB all = box(statics_.front());
     for (b2Fixture* f : statics_) all.Combine(box(f));
     x0_ = static_cast<double>(all.lowerBound.x) - 2.0 * static_cast<double>(kPad);
@@ -89,6 +92,73 @@ class RayIndex {
       return best;
     });
     return best;
+  }
+
+  /// Prepares closestStaticInFan for rays from `origin` of length `length` (a LiDAR scan):
+  /// the static edges that can be hit, binned by the directions their padded boxes cover and
+  /// sorted by how near they come. False (and nothing prepared) unless every static is an
+  /// inline edge; then use closestStatic.
+  bool prepareFan(const b2Vec2& origin, double length) {
+    fan_ready_ = inline_edges_ && length > 0.0;
+    if (!fan_ready_) return false;
+    fan_origin_ = origin;
+    fan_length_ = length;
+    fan_always_.clear();
+    fan_spans_.clear();
+    const Vec2 o(static_cast<double>(origin.x), static_cast<double>(origin.y));
+    for (std::uint32_t i = 0; i < statics_.size(); ++i) {
+      const b2AABB& b = boxes_[i];
+      const Vec2 lo(static_cast<double>(b.lowerBound.x - kPad), static_cast<double>(b.lowerBound.y - kPad));
+      const Vec2 hi(static_cast<double>(b.upperBound.x + kPad), static_cast<double>(b.upperBound.y + kPad));
+      const double dist = (o.cwiseMax(lo).cwiseMin(hi) - o).norm();
+      if (dist > length) continue;  // beyond every ray
+      // A lower bound on the fraction of any hit: the padding absorbs float rounding.
+      const FanEntry e{static_cast<float>(std::max(0.0, dist - static_cast<double>(kPad)) / length), i};
+      if (dist < kFanNear) {  // next to the origin: its directions are ill-conditioned
+        fan_always_.push_back(e);
+        continue;
+      }
+      const DirectionSpan dir = spanOf(b, origin);
+      const int first = fanBin(dir.centre + dir.lo);
+      const int span = wrapFanBin(fanBin(dir.centre + dir.hi) - first);
+      fan_spans_.push_back({e, first - 1, span + 2});  // one bin of slack on each side
+    }
+    // Nearest first, so that filling the bins in this order leaves each bin sorted.
+    std::sort(fan_spans_.begin(), fan_spans_.end(), [](const FanSpan& a, const FanSpan& b) {
+      return a.entry.t_min < b.entry.t_min || (a.entry.t_min == b.entry.t_min && a.entry.edge < b.entry.edge);
+    });
+    fan_start_.assign(kFanBins + 1, 0);
+    for (const FanSpan& f : fan_spans_)
+      for (int k = 0; k <= f.span; ++k) ++fan_start_[static_cast<std::size_t>(wrapFanBin(f.first + k)) + 1];
+    for (std::size_t k = 1; k < fan_start_.size(); ++k) fan_start_[k] += fan_start_[k - 1];
+    fan_items_.resize(fan_start_.back());
+    fan_fill_.assign(fan_start_.begin(), fan_start_.end() - 1);
+    for (const FanSpan& f : fan_spans_)
+      for (int k = 0; k <= f.span; ++k) fan_items_[fan_fill_[static_cast<std::size_t>(wrapFanBin(f.first + k))]++] = f.entry;
+    return true;
+  }
+
+  /// closestStatic for a ray of the prepared fan (p1 the fan's origin, |p2 − p1| its length,
+  /// `direction` the pseudo-angle of p2 − p1): the same least fraction, found by testing the
+  /// edges in the ray's bin from the nearest on, until the next cannot beat the best hit.
+  [[nodiscard]] float closestStaticInFan(const b2Vec2& p1, const b2Vec2& p2, double direction) {
+    const b2Vec2 q1 = b2MulT(xf_.q, p1 - xf_.p), q2 = b2MulT(xf_.q, p2 - xf_.p);
+    const b2Vec2 d = q2 - q1;
+    float best = 1.0f;
+    auto test = [&](const FanEntry& e) {
+      float fraction;
+      if (edges_[e.edge].rayCast(q1, d, 1.0f, fraction) && fraction < best) best = fraction;
+    };
+    for (const FanEntry& e : fan_always_) test(e);
+    const auto bin = static_cast<std::size_t>(fanBin(direction));
+    for (std::uint32_t k = fan_start_[bin]; k < fan_start_[bin + 1]; ++k) {
+      if (fan_items_[k].t_min > best) break;  // sorted: no later edge can be hit nearer
+      test(fan_items_[k]);
+    }
+    return best;
+  }
+  [[nodiscard]] bool fanReadyFor(const b2Vec2& origin, double length) const {
+    return fan_ready_ && origin.x == fan_origin_.x && origin.y == fan_origin_.y && length == fan_length_;
   }
 
   /// b2EdgeShape::RayCast (Box2D 2.4.1) with the edge's constants computed once: the same
@@ -244,6 +314,26 @@ class RayIndex {
   }
 
   std::vector<b2Fixture*> statics_;
+  std::vector<b2AABB> boxes_;  // statics_'s boxes
+  // The fan of a scan (prepareFan): per angle bin, the edges it can meet, nearest first.
+  static constexpr int kFanBins = 512;
+  static constexpr double kFanNear = 0.05;  // m
+  static int wrapFanBin(int b) { return (b % kFanBins + kFanBins) % kFanBins; }
+  static int fanBin(double pseudo) { return wrapFanBin(static_cast<int>(std::floor(pseudo / 4.0 * kFanBins))); }
+  struct FanEntry {
+    float t_min;  // no hit on the edge has a smaller fraction
+    std::uint32_t edge;
+  };
+  struct FanSpan {
+    FanEntry entry;
+    int first, span;
+  };
+  bool fan_ready_ = false;
+  b2Vec2 fan_origin_;
+  double fan_length_ = 0.0;
+  std::vector<FanEntry> fan_always_, fan_items_;
+  std::vector<FanSpan> fan_spans_;
+  std::vector<std::uint32_t> fan_start_, fan_fill_;
   bool inline_edges_ = false;  // every static is a two-sided or one-sided edge with transform xf_
   b2Transform xf_;
   std::vector<Edge> edges_;    // statics_'s shapes, when inline_edges_

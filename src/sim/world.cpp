@@ -465,11 +465,13 @@ struct World::Impl : public b2ContactListener {
 
   // b2World::RayCast's closest hit, bit for bit (ray_index.hpp says why): the least fraction
   // over the static fixtures and the moving ones the ray may touch; 1 when nothing is hit.
-  // The moving fixtures' spans must be from p1.
-  float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people) const {
-    float best = static_rays.closestStatic(p1, p2);
+  // The moving fixtures' spans must be from p1. `fan_length` > 0: the ray belongs to the
+  // scan prepared by static_rays.prepareFan with that length (checked).
+  float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people, double fan_length = 0.0) const {
     const double direction = pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x),
                                               static_cast<double>(p2.y) - static_cast<double>(p1.y)));
+    float best = fan_length > 0.0 && static_rays.fanReadyFor(p1, fan_length) ? static_rays.closestStaticInFan(p1, p2, direction)
+                                                                            : static_rays.closestStatic(p1, p2);
     for (const auto& [f, box, span] : moving) {
       if (!span.covers(direction)) continue;
       if (!include_people && tagOf(f->GetUserData().pointer) == Tag::kPedestrian) continue;
@@ -489,9 +491,10 @@ struct World::Impl : public b2ContactListener {
     return castRayAlong(from, unitFromAngle(angle), max_range, include_people);
   }
   // The moving fixtures' spans must be fresh from `from` (refreshMovingBoxes).
-  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people) const {
+  // `in_fan`: a beam of the scan whose fan static_rays has prepared.
+  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people, bool in_fan = false) const {
     const Vec2 to = from + max_range * unit;
-    return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people)) * max_range;
+    return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people, in_fan ? max_range : 0.0)) * max_range;
   }
 };
 
@@ -542,10 +545,11 @@ void World::scan(LidarScan& out) {
   const double step = l.beams > 1 ? l.fov_rad / (l.beams - 1) : 0.0;
   const double first = r.pose.yaw - (l.beams > 1 ? l.fov_rad / 2.0 : 0.0);
   impl_->refreshMovingBoxes(toB2(r.pose.position));
+  const bool fan = impl_->static_rays.prepareFan(toB2(r.pose.position), l.range_m);
   for (int i = 0; i < l.beams; ++i) {
     const double angle = first + step * i;
     const Vec2 unit = unitFromAngle(angle);  // once per beam: the cast and the point share it
-    double range = impl_->castRayAlong(r.pose.position, unit, l.range_m, true);
+    double range = impl_->castRayAlong(r.pose.position, unit, l.range_m, true, fan);
     // Draws are made for every beam, hit or not, so the noise sequence never depends on the scene.
     const double noise = l.noise_sd_m > 0.0 ? impl_->rng.normal(0.0, l.noise_sd_m) : 0.0;
     const bool dropped = l.dropout > 0.0 && impl_->rng.bernoulli(l.dropout);
