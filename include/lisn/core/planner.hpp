@@ -14,6 +14,7 @@
 #include "lisn/core/costmap.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -104,6 +105,14 @@ class AStarPlanner {
     static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
     static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
     const double diag = std::sqrt(2.0) * g.resolution;
+    // The step costs by the cell's cost, straight and diagonal: the same expression, once.
+    for (int v = 0; v < 256; ++v) {
+      const double factor_term = params_.cost_weight * stepCost(static_cast<std::uint8_t>(v)) / cost::kMaxNonLethal;
+      step_[0][static_cast<std::size_t>(v)] = g.resolution * (1.0 + factor_term);
+      step_[1][static_cast<std::size_t>(v)] = diag * (1.0 + factor_term);
+    }
+    const std::uint8_t* master = map.master().data();
+    const auto w = static_cast<std::ptrdiff_t>(g.width);
     bool found = false;
     while (!open_.empty()) {
       const OpenEntry top = popOpen();
@@ -116,15 +125,25 @@ class AStarPlanner {
         break;
       }
       const Cell c = g.cellAt(ci);
+      // Away from the border every neighbour is in the grid: index arithmetic, no checks.
+      const bool interior = c.x > 0 && c.y > 0 && c.x < g.width - 1 && c.y < g.height - 1;
       for (int k = 0; k < 8; ++k) {
         const Cell n{c.x + kDx[k], c.y + kDy[k]};
-        if (!g.contains(n)) continue;
-        const std::size_t ni = g.index(n);
-        if (closed_[ni] == generation_ || !passable(map.master()[ni])) continue;
-        if (k >= 4 && (!passable(map.cost({c.x + kDx[k], c.y})) || !passable(map.cost({c.x, c.y + kDy[k]}))))
-          continue;  // no corner cutting
-        const double len = k < 4 ? g.resolution : diag;
-        const double step = len * (1.0 + params_.cost_weight * stepCost(map.master()[ni]) / cost::kMaxNonLethal);
+        std::size_t ni;
+        if (interior) {
+          ni = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k] + kDy[k] * w);
+        } else {
+          if (!g.contains(n)) continue;
+          ni = g.index(n);
+        }
+        if (closed_[ni] == generation_ || !passable(master[ni])) continue;
+        if (k >= 4) {  // no corner cutting
+          const bool sides = interior ? passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k])]) &&
+                                            passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDy[k] * w)])
+                                      : passable(map.cost({c.x + kDx[k], c.y})) && passable(map.cost({c.x, c.y + kDy[k]}));
+          if (!sides) continue;
+        }
+        const double step = step_[k < 4 ? 0 : 1][master[ni]];
         const double cand = g_cost_[ci] + step;
         touch(ni);
         if (cand < g_cost_[ni]) {
@@ -213,6 +232,7 @@ class AStarPlanner {
   // A binary min-heap on (f, index), a strict total order: the pop order is the same for any
   // correct heap.
   std::vector<OpenEntry> open_;
+  std::array<std::array<double, 256>, 2> step_{};  // step length × cost factor, straight and diagonal, by cell cost
   void pushOpen(const OpenEntry& e) {
     open_.push_back(e);
     std::push_heap(open_.begin(), open_.end(), std::greater<>{});
