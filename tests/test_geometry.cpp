@@ -81,3 +81,30 @@ TEST_CASE("Pose2 converts between world and local frames", "[core][geometry]") {
   CHECK_THAT(lisn::leftNormal(Vec2(1.0, 0.0)).y(), WithinAbs(1.0, 0.0));
   CHECK(lisn::normalizedOr(Vec2::Zero(), Vec2(0.0, 1.0)) == Vec2(0.0, 1.0));
 }
+
+TEST_CASE("AngleBins files items under their directions with a bin of slack, in order, wrapping", "[core][geometry]") {
+  // 8 bins of half a pseudo-angle unit (45°). From the origin, a box east straddling the x axis
+  // spans pseudo-angles just below 4 (wrapping) to just above 0: bins 7 and 0, plus 6 and 1.
+  lisn::AngleBins<int, 8> bins;
+  const Vec2 origin(0, 0);
+  bins.add(1, lisn::directionSpan(Vec2(2, -0.5), Vec2(3, 0.5), origin));
+  // A box north-east, within one bin (pseudo-angles 0.56…0.67 → bin 1), plus 0 and 2.
+  bins.add(2, lisn::directionSpan(Vec2(1.0, 1.5), Vec2(1.2, 2.0), origin));
+  bins.build();
+  const auto has = [&](int b, std::vector<int> want) {
+    const auto row = bins.row(b);
+    return std::vector<int>(row.begin(), row.end()) == want;
+  };
+  CHECK(has(6, {1}));
+  CHECK(has(7, {1}));
+  CHECK(has(0, {1, 2}));  // in the order added
+  CHECK(has(1, {1, 2}));
+  CHECK(has(2, {2}));
+  CHECK(has(3, {}));
+  CHECK(has(5, {}));
+  CHECK(lisn::AngleBins<int, 8>::of(-0.1) == 7);  // wraps
+  CHECK(lisn::AngleBins<int, 8>::of(4.2) == 0);
+  bins.clear();
+  bins.build();
+  CHECK(has(0, {}));
+}

@@ -19,6 +19,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 namespace lisn::sim::detail {
@@ -118,23 +119,15 @@ class RayIndex {
         fan_always_.push_back(e);
         continue;
       }
-      const DirectionSpan dir = spanOf(b, origin);
-      const int first = fanBin(dir.centre + dir.lo);
-      const int span = wrapFanBin(fanBin(dir.centre + dir.hi) - first);
-      fan_spans_.push_back({e, first - 1, span + 2});  // one bin of slack on each side
+      fan_spans_.emplace_back(e, spanOf(b, origin));
     }
-    // Nearest first, so that filling the bins in this order leaves each bin sorted.
-    std::sort(fan_spans_.begin(), fan_spans_.end(), [](const FanSpan& a, const FanSpan& b) {
-      return a.entry.t_min < b.entry.t_min || (a.entry.t_min == b.entry.t_min && a.entry.edge < b.entry.edge);
+    // Nearest first, so that the bins, which keep the order of addition, are sorted.
+    std::sort(fan_spans_.begin(), fan_spans_.end(), [](const auto& a, const auto& b) {
+      return a.first.t_min < b.first.t_min || (a.first.t_min == b.first.t_min && a.first.edge < b.first.edge);
     });
-    fan_start_.assign(kFanBins + 1, 0);
-    for (const FanSpan& f : fan_spans_)
-      for (int k = 0; k <= f.span; ++k) ++fan_start_[static_cast<std::size_t>(wrapFanBin(f.first + k)) + 1];
-    for (std::size_t k = 1; k < fan_start_.size(); ++k) fan_start_[k] += fan_start_[k - 1];
-    fan_items_.resize(fan_start_.back());
-    fan_fill_.assign(fan_start_.begin(), fan_start_.end() - 1);
-    for (const FanSpan& f : fan_spans_)
-      for (int k = 0; k <= f.span; ++k) fan_items_[fan_fill_[static_cast<std::size_t>(wrapFanBin(f.first + k))]++] = f.entry;
+    fan_bins_.clear();
+    for (const auto& [entry, dir] : fan_spans_) fan_bins_.add(entry, dir);
+    fan_bins_.build();
     return true;
   }
 
@@ -150,10 +143,9 @@ class RayIndex {
       if (edges_[e.edge].rayCast(q1, d, 1.0f, fraction) && fraction < best) best = fraction;
     };
     for (const FanEntry& e : fan_always_) test(e);
-    const auto bin = static_cast<std::size_t>(fanBin(direction));
-    for (std::uint32_t k = fan_start_[bin]; k < fan_start_[bin + 1]; ++k) {
-      if (fan_items_[k].t_min > best) break;  // sorted: no later edge can be hit nearer
-      test(fan_items_[k]);
+    for (const FanEntry& e : fan_bins_.row(FanBins::of(direction))) {
+      if (e.t_min > best) break;  // sorted: no later edge can be hit nearer
+      test(e);
     }
     return best;
   }
@@ -316,24 +308,18 @@ class RayIndex {
   std::vector<b2Fixture*> statics_;
   std::vector<b2AABB> boxes_;  // statics_'s boxes
   // The fan of a scan (prepareFan): per angle bin, the edges it can meet, nearest first.
-  static constexpr int kFanBins = 512;
   static constexpr double kFanNear = 0.05;  // m
-  static int wrapFanBin(int b) { return (b % kFanBins + kFanBins) % kFanBins; }
-  static int fanBin(double pseudo) { return wrapFanBin(static_cast<int>(std::floor(pseudo / 4.0 * kFanBins))); }
   struct FanEntry {
     float t_min;  // no hit on the edge has a smaller fraction
     std::uint32_t edge;
   };
-  struct FanSpan {
-    FanEntry entry;
-    int first, span;
-  };
+  using FanBins = AngleBins<FanEntry>;
   bool fan_ready_ = false;
   b2Vec2 fan_origin_;
   double fan_length_ = 0.0;
-  std::vector<FanEntry> fan_always_, fan_items_;
-  std::vector<FanSpan> fan_spans_;
-  std::vector<std::uint32_t> fan_start_, fan_fill_;
+  std::vector<FanEntry> fan_always_;
+  std::vector<std::pair<FanEntry, DirectionSpan>> fan_spans_;
+  FanBins fan_bins_;
   bool inline_edges_ = false;  // every static is a two-sided or one-sided edge with transform xf_
   b2Transform xf_;
   std::vector<Edge> edges_;    // statics_'s shapes, when inline_edges_

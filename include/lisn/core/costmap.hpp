@@ -459,7 +459,7 @@ class LayeredCostmap {
       // Clearing changes only marked cells: a beam that passes near none is skipped (the
       // cells it would visit are all free already, so the layer ends the same as walking it;
       // the order of its changes, which may differ, decides nothing).
-      const int bin = angleBin(pseudoAngle(d));
+      const int bin = MarkBins::of(pseudoAngle(d));
       if (near_marks_.empty() && !(bin_near_[static_cast<std::size_t>(bin)] <= clear_len)) continue;
       const Vec2 end = origin + d * (clear_len / len);
       const Cell hit_cell = g_.cellOf(p);
@@ -607,10 +607,9 @@ class LayeredCostmap {
   // one bin of slack on each side, with the square's nearest distance less the padding. A
   // square within a cell of the origin spans no well-conditioned interval: such marks are
   // listed apart, for every beam to test.
-  static constexpr int kAngleBins = 512;
   void markBeamsNearMarks(const Vec2& origin) {
     near_marks_.clear();
-    bin_near_.assign(kAngleBins, std::numeric_limits<double>::infinity());
+    bin_near_.assign(MarkBins::kCount, std::numeric_limits<double>::infinity());
     mark_bins_.clear();
     const double res = g_.resolution;
     for (const std::uint32_t li : lethal_cells_) {
@@ -625,27 +624,17 @@ class LayeredCostmap {
       }
       // Beyond every beam's clearing length: no walk can reach its cell (left-behind marks).
       if (dist > obstacle_params_.raytrace_max_range) continue;
-      // Bins from the first corner's less one to the last corner's plus one.
+      // The bins it covers, one of slack on each side.
       const DirectionSpan dir = directionSpan(lo, hi, origin);
-      const int first = angleBin(dir.centre + dir.lo);
-      const int span = wrapBin(angleBin(dir.centre + dir.hi) - first);
-      for (int b = first - 1; b <= first + span + 1; ++b) {
-        double& near = bin_near_[static_cast<std::size_t>(wrapBin(b))];
+      const auto [first, more] = MarkBins::binsOf(dir);
+      for (int k = 0; k <= more; ++k) {
+        double& near = bin_near_[static_cast<std::size_t>(MarkBins::wrap(first + k))];
         near = std::min(near, dist - pad);
       }
-      mark_bins_.push_back({c, first - 1, span + 2});
+      mark_bins_.add(c, dir);
     }
-    // Each bin's marks, as compressed rows.
-    bin_start_.assign(kAngleBins + 1, 0);
-    for (const MarkBins& m : mark_bins_)
-      for (int k = 0; k <= m.span; ++k) ++bin_start_[static_cast<std::size_t>(wrapBin(m.first + k)) + 1];
-    for (std::size_t b = 1; b < bin_start_.size(); ++b) bin_start_[b] += bin_start_[b - 1];
-    bin_items_.resize(bin_start_.back());
-    bin_fill_.assign(bin_start_.begin(), bin_start_.end() - 1);
-    for (const MarkBins& m : mark_bins_)
-      for (int k = 0; k <= m.span; ++k) bin_items_[bin_fill_[static_cast<std::size_t>(wrapBin(m.first + k))]++] = m.cell;
+    mark_bins_.build();
   }
-  static int wrapBin(int b) { return (b % kAngleBins + kAngleBins) % kAngleBins; }
 
   // Clears the marks in `bin`, and those next to the origin, that forEachCellOnSegment(origin, end) would visit (not the
   // hit cell), deciding each from the segment's crossing of its square in the walk's own cell
@@ -662,10 +651,10 @@ class LayeredCostmap {
     // The walk ends in `last`; the line's own end must agree, or rounding decides.
     if (std::floor(rel.x() + dx) != last.x || std::floor(rel.y() + dy) != last.y) return false;
     to_clear_.clear();
-    const auto b = static_cast<std::size_t>(bin);
-    const std::size_t binned = bin_start_[b + 1] - bin_start_[b];
+    const std::span<const Cell> row = mark_bins_.row(bin);
+    const std::size_t binned = row.size();
     for (std::size_t k = 0; k < binned + near_marks_.size(); ++k) {  // the bin's marks, then the near ones
-      const Cell c = k < binned ? bin_items_[bin_start_[b] + k] : near_marks_[k - binned];
+      const Cell c = k < binned ? row[k] : near_marks_[k - binned];
       if (hit && c == hit_cell) continue;
       bool visited;
       if (c == start || c == last) {
@@ -688,8 +677,6 @@ class LayeredCostmap {
     for (const std::size_t i : to_clear_) setObstacle(i, cost::kFree);
     return true;
   }
-  // The bin of a pseudo-angle (wrapping: any real number is accepted).
-  static int angleBin(double pseudo) { return wrapBin(static_cast<int>(std::floor(pseudo / 4.0 * kAngleBins))); }
   // Inflation of LiDAR-lethal cells inside `box`: cleared, then stamped by max from every
   // LiDAR-lethal cell within reach (order-independent, so the list's order does not matter).
   void refreshDynamicInflation(const CellBounds& box) {
@@ -710,14 +697,9 @@ class LayeredCostmap {
   std::uint32_t generation_ = 0;
   std::vector<Touched> touched_;
   std::vector<std::uint32_t> lethal_cells_;
-  std::vector<double> bin_near_;  // per angle bin: the nearest LiDAR mark's block, m
-  struct MarkBins {
-    Cell cell;
-    int first, span;  // bins first … first + span (wrapping)
-  };
-  std::vector<MarkBins> mark_bins_;
-  std::vector<std::uint32_t> bin_start_, bin_fill_;
-  std::vector<Cell> bin_items_;   // each bin's marks (cells, so that no index is divided per test)
+  std::vector<double> bin_near_;  // per angle bin: the nearest approach of its marks' squares, m
+  using MarkBins = AngleBins<Cell>;  // each bin's marks (cells, so that no index is divided per test)
+  MarkBins mark_bins_;
   std::vector<Cell> near_marks_;  // marks next to the scan's origin, in no bin
   std::vector<std::size_t> to_clear_;
   std::vector<std::int32_t> lethal_slot_;

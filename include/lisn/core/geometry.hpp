@@ -8,7 +8,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
+#include <span>
+#include <utility>
+#include <vector>
 
 namespace lisn {
 
@@ -107,6 +111,53 @@ inline DirectionSpan directionSpan(const Vec2& box_lo, const Vec2& box_hi, const
   }
   return s;
 }
+
+/// Items filed under the directions they cover, for rays from one origin: `kBins` bins of
+/// pseudo-angle (wrapping), each item under the bins of its DirectionSpan with one bin of
+/// slack on each side. After build(), row(b) holds bin b's items in the order they were added.
+/// Storage is reused from one build to the next.
+template <class T, int kBins = 512>
+class AngleBins {
+ public:
+  static constexpr int kCount = kBins;
+  static int wrap(int b) { return (b % kBins + kBins) % kBins; }
+  /// The bin of a pseudo-angle (any real number: it wraps).
+  static int of(double pseudo) { return wrap(static_cast<int>(std::floor(pseudo / 4.0 * kBins))); }
+  /// The first bin and the number of further bins `span` covers, slack included (`span` must
+  /// not be `all`).
+  static std::pair<int, int> binsOf(const DirectionSpan& span) {
+    const int first = of(span.centre + span.lo);
+    return {first - 1, wrap(of(span.centre + span.hi) - first) + 2};
+  }
+  void clear() { pending_.clear(); }
+  void add(const T& item, const DirectionSpan& span) {
+    const auto [first, more] = binsOf(span);
+    pending_.push_back({item, first, more});
+  }
+  void build() {
+    start_.assign(kBins + 1, 0);
+    for (const Pending& p : pending_)
+      for (int k = 0; k <= p.more; ++k) ++start_[static_cast<std::size_t>(wrap(p.first + k)) + 1];
+    for (std::size_t b = 1; b < start_.size(); ++b) start_[b] += start_[b - 1];
+    items_.resize(start_.back());
+    fill_.assign(start_.begin(), start_.end() - 1);
+    for (const Pending& p : pending_)
+      for (int k = 0; k <= p.more; ++k) items_[fill_[static_cast<std::size_t>(wrap(p.first + k))]++] = p.item;
+  }
+  [[nodiscard]] std::span<const T> row(int b) const {
+    const auto i = static_cast<std::size_t>(b);
+    return {items_.data() + start_[i], start_[i + 1] - start_[i]};
+  }
+
+ private:
+  struct Pending {
+    T item;
+    int first, more;
+  };
+  std::vector<Pending> pending_;
+  std::vector<std::uint32_t> start_, fill_;
+  std::vector<T> items_;
+};
 
 /// True when every component is finite (no NaN, no inf).
 inline bool allFinite(const Vec2& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
