@@ -392,7 +392,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       if (config.fast_loop == FastLoop::kWaypointTracker) {
         obs.candidates = navigableCandidates(frame, config.vlm_nav_candidates);
       }
-      if (config.encode_view || config.keep_views) {
+      if (view_wanted) {
         auto view = std::make_shared<ViewImage>();
         view->width = frame.spec.width;
         view->height = frame.spec.height;

@@ -50,8 +50,8 @@ class RayIndex {
     boxes_.clear();
     for (b2Fixture* f : statics_) boxes_.push_back(box(f));
     fan_ready_ = false;
-    b2AABB all = box(statics_.front());
-    for (b2Fixture* f : statics_) all.Combine(box(f));
+    b2AABB all = boxes_.front();
+    for (const b2AABB& b : boxes_) all.Combine(b);
     x0_ = static_cast<double>(all.lowerBound.x) - 2.0 * static_cast<double>(kPad);
     y0_ = static_cast<double>(all.lowerBound.y) - 2.0 * static_cast<double>(kPad);
     nx_ = std::max(1, static_cast<int>(std::ceil((static_cast<double>(all.upperBound.x) + 2.0 * kPad - x0_) / kCell)));
@@ -59,7 +59,7 @@ class RayIndex {
     // Compressed rows: cell c's fixtures are items_[start_[c] .. start_[c + 1]).
     std::vector<std::vector<std::uint32_t>> per_cell(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_));
     for (std::size_t i = 0; i < statics_.size(); ++i) {
-      const b2AABB b = box(statics_[i]);
+      const b2AABB& b = boxes_[i];
       const int cx0 = cellX(b.lowerBound.x, -kPad), cx1 = cellX(b.upperBound.x, kPad);
       const int cy0 = cellY(b.lowerBound.y, -kPad), cy1 = cellY(b.upperBound.y, kPad);
       for (int cy = cy0; cy <= cy1; ++cy)
@@ -77,12 +77,10 @@ class RayIndex {
   [[nodiscard]] float closestStatic(const b2Vec2& p1, const b2Vec2& p2) {
     float best = 1.0f;
     if (inline_edges_) {
-      // The ray in the edges' frame, as b2EdgeShape::RayCast puts it (the same for all).
-      const b2Vec2 q1 = b2MulT(xf_.q, p1 - xf_.p), q2 = b2MulT(xf_.q, p2 - xf_.p);
-      const b2Vec2 d = q2 - q1;
+      const EdgeFrameRay ray = inEdgeFrame(p1, p2);
       walk(p1, p2, [&](std::uint32_t i, const b2RayCastInput&) {
         float fraction;
-        if (edges_[i].rayCast(q1, d, 1.0f, fraction) && fraction < best) best = fraction;
+        if (edges_[i].rayCast(ray.p1, ray.d, 1.0f, fraction) && fraction < best) best = fraction;
         return best;
       });
       return best;
@@ -135,12 +133,11 @@ class RayIndex {
   /// `direction` the pseudo-angle of p2 − p1): the same least fraction, found by testing the
   /// edges in the ray's bin from the nearest on, until the next cannot beat the best hit.
   [[nodiscard]] float closestStaticInFan(const b2Vec2& p1, const b2Vec2& p2, double direction) {
-    const b2Vec2 q1 = b2MulT(xf_.q, p1 - xf_.p), q2 = b2MulT(xf_.q, p2 - xf_.p);
-    const b2Vec2 d = q2 - q1;
+    const EdgeFrameRay ray = inEdgeFrame(p1, p2);
     float best = 1.0f;
     auto test = [&](const FanEntry& e) {
       float fraction;
-      if (edges_[e.edge].rayCast(q1, d, 1.0f, fraction) && fraction < best) best = fraction;
+      if (edges_[e.edge].rayCast(ray.p1, ray.d, 1.0f, fraction) && fraction < best) best = fraction;
     };
     for (const FanEntry& e : fan_always_) test(e);
     for (const FanEntry& e : fan_bins_.row(FanBins::of(direction))) {
@@ -241,6 +238,14 @@ class RayIndex {
   int cellOf(double v, double origin, int n) const { return std::clamp(static_cast<int>(std::floor((v - origin) / kCell)), 0, n - 1); }
   int cellX(float x, float pad) const { return cellOf(static_cast<double>(x + pad), x0_, nx_); }
   int cellY(float y, float pad) const { return cellOf(static_cast<double>(y + pad), y0_, ny_); }
+  // The ray in the edges' frame, as b2EdgeShape::RayCast puts it (the same for all of them).
+  struct EdgeFrameRay {
+    b2Vec2 p1, d;
+  };
+  [[nodiscard]] EdgeFrameRay inEdgeFrame(const b2Vec2& p1, const b2Vec2& p2) const {
+    const b2Vec2 q1 = b2MulT(xf_.q, p1 - xf_.p), q2 = b2MulT(xf_.q, p2 - xf_.p);
+    return {q1, q2 - q1};
+  }
   std::size_t cellIndex(int cx, int cy) const { return static_cast<std::size_t>(cy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(cx); }
 
   // Visits the static fixtures in the cells the segment crosses, in order from p1, each once.

@@ -636,10 +636,11 @@ class LayeredCostmap {
     mark_bins_.build();
   }
 
-  // Clears the marks in `bin`, and those next to the origin, that forEachCellOnSegment(origin, end) would visit (not the
-  // hit cell), deciding each from the segment's crossing of its square in the walk's own cell
-  // coordinates. Returns false, having changed nothing, when any decision is within a hair
-  // (1e-9 of the segment) of a cell corner or of an end: there the walk's rounding decides.
+  // Clears the marks in `bin`, and those next to the origin, that forEachCellOnSegment(origin,
+  // end) would visit (not the hit cell), deciding each from the segment's crossing of its
+  // square in the walk's own cell coordinates. Returns false, having changed nothing, when any
+  // decision is within a hair (1e-9 of the segment) of a cell corner or of an end: there the
+  // walk's rounding decides.
   bool clearByCrossing(const Vec2& origin, const Vec2& end, int bin, bool hit, Cell hit_cell) {
     constexpr double kHair = 1e-9;
     const Vec2 d = end - origin;
