@@ -2,10 +2,17 @@
 // A* over the layered costmap: shortest paths, detours, gaps, snapping, failures, replanning.
 #include "lisn/core/planner.hpp"
 
+#include "lisn/core/random.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
+#include <memory>
+#include <queue>
+#include <vector>
 
 using Catch::Matchers::WithinAbs;
 using lisn::GridGeometry;
@@ -176,4 +183,120 @@ TEST_CASE("replanning: on a schedule, when the path's cells change, when the goa
   CHECK_FALSE(planner.needsReplan(map, 2.2, goal));
   CHECK(planner.needsReplan(map, 2.2, Vec2(9, 6)));  // the goal moved by 1 m
   CHECK(planner.plans() == 3);
+}
+
+namespace {
+// A user layer of arbitrary costs, to put the planner on fields no scene makes.
+class FieldLayer final : public lisn::SemanticLayer {
+ public:
+  explicit FieldLayer(std::vector<std::uint8_t> costs) : costs_(std::move(costs)) {}
+  void takeDirty(lisn::DirtyBoxes&) override {}
+  void maxInto(std::span<std::uint8_t> master, const GridGeometry& g, const lisn::CellBounds& box) const override {
+    const lisn::CellBounds b = g.clip(box);
+    for (int y = b.min_y; y <= b.max_y; ++y)
+      for (int x = b.min_x; x <= b.max_x; ++x) master[g.index({x, y})] = std::max(master[g.index({x, y})], costs_[g.index({x, y})]);
+  }
+
+ private:
+  std::vector<std::uint8_t> costs_;
+};
+
+struct ReferencePlan {
+  std::vector<std::uint32_t> cells;
+  double cost = 0.0;
+  std::size_t expanded = 0;
+};
+
+// The planner's rules written the plain way: std::priority_queue on (f, index), per-cell
+// arrays, no tables. The same arithmetic in the same order, so equal results are bit-equal.
+ReferencePlan referenceAStar(const LayeredCostmap& map, lisn::Cell s, lisn::Cell t, double cost_weight) {
+  const GridGeometry& g = map.geometry();
+  const auto passable = [&](int x, int y) { return g.contains({x, y}) && map.cost({x, y}) < lisn::cost::kInscribed; };
+  const auto h = [&](int x, int y) {
+    const double dx = std::abs(x - t.x), dy = std::abs(y - t.y);
+    return (std::max(dx, dy) + (std::sqrt(2.0) - 1.0) * std::min(dx, dy)) * g.resolution;
+  };
+  using Entry = std::pair<double, std::size_t>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
+  std::vector<double> best(g.cellCount(), std::numeric_limits<double>::infinity());
+  std::vector<std::size_t> parent(g.cellCount(), 0);
+  std::vector<bool> closed(g.cellCount(), false);
+  const std::size_t si = g.index(s), ti = g.index(t);
+  best[si] = 0.0;
+  open.push({h(s.x, s.y), si});
+  ReferencePlan out;
+  const int dx[8] = {1, -1, 0, 0, 1, 1, -1, -1}, dy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  while (!open.empty()) {
+    const std::size_t ci = open.top().second;
+    open.pop();
+    if (closed[ci]) continue;
+    closed[ci] = true;
+    ++out.expanded;
+    if (ci == ti) break;
+    const lisn::Cell c = g.cellAt(ci);
+    for (int k = 0; k < 8; ++k) {
+      const int nx = c.x + dx[k], ny = c.y + dy[k];
+      if (!passable(nx, ny) || closed[g.index({nx, ny})]) continue;
+      if (k >= 4 && !(passable(c.x + dx[k], c.y) && passable(c.x, c.y + dy[k]))) continue;
+      const std::size_t ni = g.index({nx, ny});
+      const double length = k < 4 ? g.resolution : std::sqrt(2.0) * g.resolution;
+      const double cand = best[ci] + length * (1.0 + cost_weight * map.cost({nx, ny}) / lisn::cost::kMaxNonLethal);
+      if (cand < best[ni]) {
+        best[ni] = cand;
+        parent[ni] = ci;
+        open.push({cand + h(nx, ny), ni});
+      }
+    }
+  }
+  if (!closed[ti]) return out;
+  out.cost = best[ti];
+  for (std::size_t i = ti;; i = parent[i]) {
+    out.cells.push_back(static_cast<std::uint32_t>(i));
+    if (i == si) break;
+  }
+  std::reverse(out.cells.begin(), out.cells.end());
+  return out;
+}
+}  // namespace
+
+TEST_CASE("A* expands and returns exactly what a plain priority-queue A* does", "[core][planner]") {
+  // Random fields with plateaus (many equal f, so the tie order matters), steep costs and
+  // walls; the bucketed open list and the step tables must not change a single decision.
+  lisn::Rng rng(2024);
+  const GridGeometry g{0.1, Vec2(-3, -2), 90, 70};
+  int compared = 0, plateaus = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    std::vector<std::uint8_t> field(g.cellCount(), 0);
+    const int blobs = static_cast<int>(rng.below(40));
+    for (int b = 0; b < blobs; ++b) {
+      const int cx = static_cast<int>(rng.below(90)), cy = static_cast<int>(rng.below(70)), r = 1 + static_cast<int>(rng.below(8));
+      // Levels: free plateaus, mid costs, and impassable (253/254) blobs.
+      const std::uint8_t level = std::array<std::uint8_t, 6>{0, 40, 120, 252, 253, 254}[rng.below(6)];
+      for (int y = std::max(0, cy - r); y <= std::min(69, cy + r); ++y)
+        for (int x = std::max(0, cx - r); x <= std::min(89, cx + r); ++x) field[g.index({x, y})] = level;
+    }
+    if (trial % 3 == 0)  // a noisy field: almost no ties
+      for (auto& c : field)
+        if (c < 253) c = static_cast<std::uint8_t>(std::min<std::uint64_t>(252, c + rng.below(30)));
+    LayeredCostmap map(g, {});
+    map.addLayer(std::make_unique<FieldLayer>(field));
+    map.update();
+    lisn::AStarPlanner planner;
+    for (int q = 0; q < 6; ++q) {
+      const lisn::Cell s{static_cast<int>(rng.below(90)), static_cast<int>(rng.below(70))};
+      const lisn::Cell t{static_cast<int>(rng.below(90)), static_cast<int>(rng.below(70))};
+      if (map.cost(s) >= lisn::cost::kInscribed || map.cost(t) >= lisn::cost::kInscribed) continue;
+      const auto ours = planner.plan(map, g.cellCenter(s), g.cellCenter(t));
+      const auto ref = referenceAStar(map, s, t, planner.params().cost_weight);
+      INFO("trial " << trial << " query " << q);
+      CHECK(ours.expanded == ref.expanded);
+      CHECK(ours.cells == ref.cells);
+      CHECK(ours.ok() == !ref.cells.empty());
+      if (ours.ok()) CHECK(ours.cost == ref.cost);  // bit for bit
+      ++compared;
+      plateaus += trial % 3 != 0;
+    }
+  }
+  CHECK(compared > 100);
+  CHECK(plateaus > 60);
 }

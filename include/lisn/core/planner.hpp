@@ -17,6 +17,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -95,15 +96,13 @@ class AStarPlanner {
     out.goal_snapped = !(*t == *goal_cell);
 
     resize(g.cellCount());
-    ++generation_;
+    nextGeneration();
     const std::size_t si = g.index(*s), ti = g.index(*t);
-    open_.clear();  // keeps its capacity: no allocation once grown
+    startOpen(heuristic(g, *s, *t), g.resolution);
     touch(si);
     g_cost_[si] = 0.0;
-    parent_[si] = kNone;
-    pushOpen({heuristic(g, *s, *t), static_cast<std::uint32_t>(si)});
-    static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-    static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+    parent_step_[si] = kNoStep;
+    pushOpen(heuristic(g, *s, *t), static_cast<std::uint32_t>(si));
     const double diag = std::sqrt(2.0) * g.resolution;
     // The step costs by the cell's cost, straight and diagonal: the same expression, once.
     for (int v = 0; v < 256; ++v) {
@@ -114,11 +113,10 @@ class AStarPlanner {
     const std::uint8_t* master = map.master().data();
     const auto w = static_cast<std::ptrdiff_t>(g.width);
     bool found = false;
-    while (!open_.empty()) {
-      const OpenEntry top = popOpen();
-      const std::size_t ci = top.index;
-      if (closed_[ci] == generation_) continue;
-      closed_[ci] = generation_;
+    for (std::uint32_t popped; popOpen(popped);) {
+      const std::size_t ci = popped;
+      if (stamp_[ci] == closed_stamp_) continue;
+      stamp_[ci] = closed_stamp_;
       ++out.expanded;
       if (ci == ti) {
         found = true;
@@ -136,7 +134,7 @@ class AStarPlanner {
           if (!g.contains(n)) continue;
           ni = g.index(n);
         }
-        if (closed_[ni] == generation_ || !passable(master[ni])) continue;
+        if (stamp_[ni] == closed_stamp_ || !passable(master[ni])) continue;
         if (k >= 4) {  // no corner cutting
           const bool sides = interior ? passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k])]) &&
                                             passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDy[k] * w)])
@@ -148,15 +146,15 @@ class AStarPlanner {
         touch(ni);
         if (cand < g_cost_[ni]) {
           g_cost_[ni] = cand;
-          parent_[ni] = static_cast<std::uint32_t>(ci);
-          pushOpen({cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni)});
+          parent_step_[ni] = static_cast<std::uint8_t>(k);
+          pushOpen(cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni));
         }
       }
     }
     if (!found) return fail(out, PlanStatus::kNoPath);
     out.status = PlanStatus::kOk;
     out.cost = g_cost_[ti];
-    for (std::size_t i = ti;; i = parent_[i]) {
+    for (std::size_t i = ti;; i = g.index(stepBack(g.cellAt(i), parent_step_[i]))) {
       out.cells.push_back(static_cast<std::uint32_t>(i));
       if (i == si) break;
     }
@@ -174,12 +172,12 @@ class AStarPlanner {
   }
 
  private:
-  struct OpenEntry {
-    double f;
-    std::uint32_t index;
-    bool operator>(const OpenEntry& o) const { return f > o.f || (f == o.f && index > o.index); }
-  };
   static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  static constexpr std::uint8_t kNoStep = 8;
+  // The cell that step k reached `c` from.
+  static Cell stepBack(Cell c, std::uint8_t k) { return {c.x - kDx[k], c.y - kDy[k]}; }
 
   static void fail(PlanResult& out, PlanStatus s) {
     out.status = s;
@@ -212,36 +210,92 @@ class AStarPlanner {
   void resize(std::size_t n) {
     if (g_cost_.size() == n) return;
     g_cost_.assign(n, 0.0);
-    parent_.assign(n, kNone);
-    seen_.assign(n, 0);
-    closed_.assign(n, 0);
-    generation_ = 0;
+    parent_step_.assign(n, kNoStep);
+    stamp_.assign(n, 0);
+    open_stamp_ = closed_stamp_ = 0;
   }
   void touch(std::size_t i) {
-    if (seen_[i] != generation_) {
-      seen_[i] = generation_;
+    if (stamp_[i] < open_stamp_) {
+      stamp_[i] = open_stamp_;
       g_cost_[i] = std::numeric_limits<double>::infinity();
     }
   }
 
   PlannerParams params_;
   std::vector<double> g_cost_;
-  std::vector<std::uint32_t> parent_;
-  std::vector<std::uint32_t> seen_, closed_;
-  std::uint32_t generation_ = 0;
-  // A binary min-heap on (f, index), a strict total order: the pop order is the same for any
-  // correct heap.
-  std::vector<OpenEntry> open_;
-  std::array<std::array<double, 256>, 2> step_{};  // step length × cost factor, straight and diagonal, by cell cost
-  void pushOpen(const OpenEntry& e) {
-    open_.push_back(e);
-    std::push_heap(open_.begin(), open_.end(), std::greater<>{});
+  std::vector<std::uint8_t> parent_step_;  // the step k (kDx, kDy) that reached each cell: a byte, not an index, to keep the arrays in cache
+  // The plan that last saw each cell: open_stamp_ seen, closed_stamp_ expanded, older unseen.
+  std::vector<std::uint32_t> stamp_;
+  std::uint32_t open_stamp_ = 0, closed_stamp_ = 0;
+  void nextGeneration() {
+    if (closed_stamp_ >= std::numeric_limits<std::uint32_t>::max() - 2) {  // after 2^31 plans
+      std::fill(stamp_.begin(), stamp_.end(), 0u);
+      open_stamp_ = closed_stamp_ = 0;
+    }
+    open_stamp_ = closed_stamp_ + 1;
+    closed_stamp_ = open_stamp_ + 1;
   }
-  OpenEntry popOpen() {
-    std::pop_heap(open_.begin(), open_.end(), std::greater<>{});
-    const OpenEntry top = open_.back();
-    open_.pop_back();
-    return top;
+  // The open list. Keys order by (f, index), a strict total order, so the pop order is that
+  // of any exact priority queue. A key is filed in the bucket of its f (kBucketCells wide,
+  // counted from the start's f) as a linked list in one pool; the current bucket's keys are a
+  // binary heap. A key whose bucket is at or below the current one goes straight into the
+  // heap. The bucket is a monotone function of f, so every key in a later bucket is greater
+  // than every key in the heap, whatever rounding does to f: the order is exact.
+  __extension__ using Key = unsigned __int128;  // f's bits above the index: one comparison
+  static Key keyOf(double f, std::uint32_t index) {
+    const double non_negative = f + 0.0;  // -0 → +0: non-negative doubles order as their bits
+    std::uint64_t bits;
+    std::memcpy(&bits, &non_negative, sizeof bits);
+    return (static_cast<Key>(bits) << 32) | index;
+  }
+  static constexpr double kBucketCells = 0.1;           // measured: 1 cm buckets on 0.1 m cells
+  static constexpr std::uint32_t kMaxBuckets = 1u << 16;  // the last one takes every larger f
+  std::vector<Key> heap_;                               // the current bucket
+  std::vector<Key> pool_;                               // keys filed in later buckets
+  std::vector<std::uint32_t> pool_next_, bucket_head_;  // each bucket's list in the pool
+  std::uint32_t cursor_ = 0, buckets_used_ = 0;         // the heap's bucket; later ones in use: < buckets_used_
+  double f0_ = 0.0, bucket_scale_ = 1.0;
+  std::array<std::array<double, 256>, 2> step_{};  // step length × cost factor, straight and diagonal, by cell cost
+
+  void startOpen(double f0, double resolution) {
+    heap_.clear();
+    pool_.clear();
+    pool_next_.clear();
+    std::fill(bucket_head_.begin(), bucket_head_.begin() + buckets_used_, kNone);
+    cursor_ = buckets_used_ = 0;
+    f0_ = f0;
+    bucket_scale_ = 1.0 / (kBucketCells * resolution);
+  }
+  [[nodiscard]] std::uint32_t bucketOf(double f) const {
+    const double b = (f - f0_) * bucket_scale_;
+    if (!(b > 0.0)) return 0;
+    if (b >= kMaxBuckets - 1) return kMaxBuckets - 1;
+    return static_cast<std::uint32_t>(b);
+  }
+  void pushOpen(double f, std::uint32_t index) {
+    const Key k = keyOf(f, index);
+    const std::uint32_t b = bucketOf(f);
+    if (b <= cursor_) {
+      heap_.push_back(k);
+      std::push_heap(heap_.begin(), heap_.end(), std::greater<>{});
+      return;
+    }
+    if (b >= bucket_head_.size()) bucket_head_.resize(std::max<std::size_t>(b + 1, 2 * bucket_head_.size()), kNone);
+    pool_.push_back(k);
+    pool_next_.push_back(bucket_head_[b]);
+    bucket_head_[b] = static_cast<std::uint32_t>(pool_.size() - 1);
+    buckets_used_ = std::max(buckets_used_, b + 1);
+  }
+  bool popOpen(std::uint32_t& index) {
+    while (heap_.empty()) {
+      if (++cursor_ >= buckets_used_) return false;
+      for (std::uint32_t i = bucket_head_[cursor_]; i != kNone; i = pool_next_[i]) heap_.push_back(pool_[i]);
+      std::make_heap(heap_.begin(), heap_.end(), std::greater<>{});
+    }
+    std::pop_heap(heap_.begin(), heap_.end(), std::greater<>{});
+    index = static_cast<std::uint32_t>(heap_.back());
+    heap_.pop_back();
+    return true;
   }
 };
 
