@@ -301,3 +301,60 @@ TEST_CASE("VLM-Nav's rays end at the first obstacle their column shows", "[sim][
   CHECK(numbers == std::vector<int>{1, 2, 11, 12});
   CHECK_THAT(near[1].range_m, WithinAbs(0.8 / std::cos(bearing(2)) - 0.45, 0.01));  // 0.512 m
 }
+
+TEST_CASE("segment's statistics are those of a count over every pixel", "[sim][camera]") {
+  // segment gathers pixels only for the instances its queries name. Count every instance of
+  // the frame the plain way and compare: pixels, box, mask, and a region's centre (the mean
+  // of its pixels' world points, summed in raster order, so equal to the bit).
+  int regions = 0, people = 0;
+  for (const char* name : {"forklift_careful", "public_area", "reception_desk"}) {
+    const Task task = findTask(name);
+    const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
+    World world(task.scene, task.scenarios[0].robot_start, ic.pedestrians, WorldConfig{}, 1);
+    for (int k = 0; k < 100; ++k) world.step();
+    const Renderer renderer(task.scene);
+    CameraFrame f;
+    renderer.renderCamera(world, CameraSpec{}, f, Renderer::Fill::kDepthAndInstance);
+    Perception perception(task.scene);
+    // "person" and "visitor" overlap: an instance is reported once, for the first query.
+    const std::vector<std::string> names{"person", "yellow line markings", "public area", "reception", "visitor", "forklift"};
+    const auto found = perception.segment(f, world, names);
+    std::vector<std::int32_t> ids;
+    for (const Detection& d : found) {
+      INFO(name << ": " << d.name);
+      CHECK(std::find(ids.begin(), ids.end(), d.instance_id) == ids.end());
+      ids.push_back(d.instance_id);
+      std::size_t pixels = 0;
+      int x0 = 640, y0 = 480, x1 = -1, y1 = -1;
+      Vec2 sum = Vec2::Zero();
+      std::vector<MaskRun> mask;
+      for (int v = 0; v < 480; ++v)
+        for (int u = 0; u < 640; ++u) {
+          if (f.instance[f.index(u, v)] != d.instance_id) continue;
+          ++pixels;
+          x0 = std::min(x0, u), y0 = std::min(y0, v), x1 = std::max(x1, u), y1 = std::max(y1, v);
+          sum += f.pixelToWorld(u + 0.5, f.depth[f.index(u, v)]);
+          if (!mask.empty() && mask.back().y == v && mask.back().x1 == u - 1) ++mask.back().x1;
+          else mask.push_back({v, u, u});
+        }
+      CHECK(d.pixels == pixels);
+      CHECK(d.box_x0 == x0);
+      CHECK(d.box_y0 == y0);
+      CHECK(d.box_x1 == x1);
+      CHECK(d.box_y1 == y1);
+      REQUIRE(d.mask.size() == mask.size());
+      for (std::size_t i = 0; i < mask.size(); ++i) {
+        CHECK(d.mask[i].y == mask[i].y);
+        CHECK(d.mask[i].x0 == mask[i].x0);
+        CHECK(d.mask[i].x1 == mask[i].x1);
+      }
+      if (d.is_region) {
+        CHECK(d.world_position == Vec2(sum / static_cast<double>(pixels)));
+        ++regions;
+      }
+      people += d.is_person;
+    }
+  }
+  CHECK(regions >= 3);
+  CHECK(people >= 3);
+}

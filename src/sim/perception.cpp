@@ -8,7 +8,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
-#include <map>
+#include <optional>
 
 #include "lisn/core/random.hpp"
 #include "lisn/modulation/vocabulary.hpp"
@@ -71,94 +71,42 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, const World
 std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
                                            std::span<const DynamicObjectState> objects, std::span<const std::string> names) {
   Rng rng(deriveSeed({seed_, ++calls_, static_cast<std::uint64_t>(std::llround(frame.time_s * 1000.0))}));
-  // Pixel statistics of every instance in view, in one pass.
-  struct Stats {
-    std::size_t pixels = 0;
-    int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
-    Vec2 world_sum = Vec2::Zero();
+  // The instances each query names, in the order they are considered.
+  struct Candidate {
+    std::int32_t id;
+    std::string name;
+    bool person, region;
+    std::vector<Vec2> footprint;
+    std::optional<Vec2> centre;  // none for a region: the mean of its pixels' world points
   };
-  std::map<std::int32_t, Stats> seen;
-  const int W = frame.spec.width, H = frame.spec.height;
-  // CameraFrame::pixelToWorld's arithmetic with its per-frame constants hoisted (the same
-  // values, bit for bit), and the last instance's statistics kept at hand: runs of one id are
-  // the rule along a row.
-  const double focal = frame.focal(), half_width = 0.5 * frame.spec.width;
-  const double cos_yaw = std::cos(frame.pose.yaw), sin_yaw = std::sin(frame.pose.yaw);
-  std::int32_t last_id = instance::kNone;
-  Stats* last = nullptr;
-  for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u) {
-      const std::size_t i = frame.index(u, v);
-      const std::int32_t id = frame.instance[i];
-      if (id == instance::kNone || id == instance::kWall || id == instance::kFloor) continue;
-      if (id != last_id || !last) last = &seen[id], last_id = id;
-      Stats& s = *last;
-      ++s.pixels;
-      s.x0 = std::min(s.x0, u), s.y0 = std::min(s.y0, v), s.x1 = std::max(s.x1, u), s.y1 = std::max(s.y1, v);
-      const double depth = frame.depth[i];
-      const double lateral = depth * (half_width - (u + 0.5)) / focal;
-      s.world_sum += frame.pose.position + Vec2(cos_yaw * depth - sin_yaw * lateral, sin_yaw * depth + cos_yaw * lateral);
-    }
-
-  std::vector<Detection> out;
-  std::vector<std::int32_t> reported;
+  struct Query {
+    const std::string* text;
+    std::string cls;
+    std::vector<Candidate> candidates;
+  };
+  std::vector<Query> queries;
   for (const std::string& query : names) {
-    const std::string cls = canonicalClass(query, scene_);
+    std::string cls = canonicalClass(query, scene_);
     if (cls.empty()) continue;
-    std::vector<Detection> found;
-    auto consider = [&](std::int32_t id, const std::string& name, bool person, bool region, std::vector<Vec2> footprint,
-                        const std::optional<Vec2>& centre) {
-      const auto it = seen.find(id);
-      if (it == seen.end() || it->second.pixels < static_cast<std::size_t>(noise_.min_pixels)) return;
-      if (std::find(reported.begin(), reported.end(), id) != reported.end()) return;
-      if (noise_.miss_rate > 0.0 && rng.bernoulli(noise_.miss_rate)) return;
-      const Stats& s = it->second;
-      Detection d;
-      d.instance_id = id;
-      d.query = query;
-      d.cls = cls;
-      d.name = name;
-      d.is_person = person;
-      d.is_region = region;
-      d.confidence = std::clamp(0.9 + (noise_.confidence_sd > 0 ? rng.normal(0.0, noise_.confidence_sd) : 0.0), 0.0, 1.0);
-      auto jitter = [&](int v, int hi) {
-        const double j = noise_.box_jitter_px > 0 ? rng.normal(0.0, noise_.box_jitter_px) : 0.0;
-        return std::clamp(static_cast<int>(std::lround(v + j)), 0, hi);
-      };
-      d.box_x0 = jitter(s.x0, W - 1), d.box_y0 = jitter(s.y0, H - 1), d.box_x1 = jitter(s.x1, W - 1), d.box_y1 = jitter(s.y1, H - 1);
-      d.pixels = s.pixels;
-      for (int v = s.y0; v <= s.y1; ++v)
-        for (int u = s.x0; u <= s.x1;) {
-          if (frame.instance[frame.index(u, v)] != id) {
-            ++u;
-            continue;
-          }
-          const int start = u;
-          while (u <= s.x1 && frame.instance[frame.index(u, v)] == id) ++u;
-          d.mask.push_back({v, start, u - 1});
-        }
-      d.footprint = std::move(footprint);
-      d.world_position = centre ? *centre : Vec2(s.world_sum / static_cast<double>(s.pixels));
-      found.push_back(std::move(d));
-    };
+    std::vector<Candidate> c;
     for (const PedestrianState& p : pedestrians) {
       const bool match = cls == "person" ? true : (isPersonClass(cls) ? p.spec->type == cls : normalise(p.spec->name) == cls);
-      if (match) consider(p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position);
+      if (match) c.push_back({p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position});
     }
     for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
       const SceneObject& o = scene_.objects[i];
       if (normalise(o.type) == cls || normalise(o.name) == cls) {
-        Vec2 c = Vec2::Zero();
-        for (const Vec2& v : o.polygon) c += v;
-        consider(instance::kObjectBase + static_cast<std::int32_t>(i), o.name, false, false, o.polygon,
-                 Vec2(c / static_cast<double>(o.polygon.size())));
+        Vec2 centre = Vec2::Zero();
+        for (const Vec2& v : o.polygon) centre += v;
+        c.push_back({instance::kObjectBase + static_cast<std::int32_t>(i), o.name, false, false, o.polygon,
+                     Vec2(centre / static_cast<double>(o.polygon.size()))});
       }
     }
     for (const DynamicObjectState& o : objects) {
       if (normalise(o.spec->type) == cls || normalise(o.spec->name) == cls) {
         std::vector<Vec2> fp;
         for (const Vec2& v : o.spec->footprint) fp.push_back(o.pose.toWorld(v));
-        consider(o.id, o.spec->name, false, false, fp, o.pose.position);
+        c.push_back({o.id, o.spec->name, false, false, std::move(fp), o.pose.position});
       }
     }
     for (std::size_t i = 0; i < scene_.regions.size(); ++i) {
@@ -168,7 +116,94 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
       const bool match = normalise(r.label) == cls || (cls == "patient room" && r.category == "patient") ||
                          (cls == "forbidden zone" && marked) || (cls == "public area" && r.category == "public") ||
                          (cls == "reception" && normalise(r.label) == "reception");
-      if (match) consider(instance::kRegionBase + static_cast<std::int32_t>(i), r.label, false, true, r.polygon, std::nullopt);
+      if (match) c.push_back({instance::kRegionBase + static_cast<std::int32_t>(i), r.label, false, true, r.polygon, std::nullopt});
+    }
+    queries.push_back({&query, std::move(cls), std::move(c)});
+  }
+
+  // Pixel statistics of the candidates only, in one pass. Each instance's sums run in raster
+  // order, as they would over every instance, so the values are the same whichever are asked.
+  struct Stats {
+    std::int32_t id = 0;
+    bool region = false;  // only a region's centre needs its pixels' world points
+    std::size_t pixels = 0;
+    int x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
+    Vec2 world_sum = Vec2::Zero();
+  };
+  std::vector<Stats> stats;
+  for (const Query& q : queries)
+    for (const Candidate& c : q.candidates) {
+      const auto it = std::find_if(stats.begin(), stats.end(), [&](const Stats& s) { return s.id == c.id; });
+      if (it == stats.end()) stats.push_back({.id = c.id, .region = c.region});
+    }
+  std::sort(stats.begin(), stats.end(), [](const Stats& a, const Stats& b) { return a.id < b.id; });
+  const auto statsOf = [&](std::int32_t id) -> Stats* {
+    const auto it = std::lower_bound(stats.begin(), stats.end(), id, [](const Stats& s, std::int32_t v) { return s.id < v; });
+    return it != stats.end() && it->id == id ? &*it : nullptr;
+  };
+  const int W = frame.spec.width, H = frame.spec.height;
+  // CameraFrame::pixelToWorld's arithmetic with its per-frame constants hoisted (the same
+  // values, bit for bit).
+  const double focal = frame.focal(), half_width = 0.5 * frame.spec.width;
+  const double cos_yaw = std::cos(frame.pose.yaw), sin_yaw = std::sin(frame.pose.yaw);
+  if (!stats.empty())
+    for (int v = 0; v < H; ++v) {
+      const std::int32_t* row = frame.instance.data() + frame.index(0, v);
+      for (int u = 0; u < W;) {
+        // A run of one id: the rule along a row.
+        const std::int32_t id = row[u];
+        const int start = u;
+        while (u < W && row[u] == id) ++u;
+        Stats* s = statsOf(id);
+        if (!s) continue;
+        s->pixels += static_cast<std::size_t>(u - start);
+        s->x0 = std::min(s->x0, start), s->x1 = std::max(s->x1, u - 1), s->y0 = std::min(s->y0, v), s->y1 = std::max(s->y1, v);
+        if (!s->region) continue;
+        for (int x = start; x < u; ++x) {
+          const double depth = frame.depth[frame.index(x, v)];
+          const double lateral = depth * (half_width - (x + 0.5)) / focal;
+          s->world_sum += frame.pose.position + Vec2(cos_yaw * depth - sin_yaw * lateral, sin_yaw * depth + cos_yaw * lateral);
+        }
+      }
+    }
+
+  std::vector<Detection> out;
+  std::vector<std::int32_t> reported;
+  for (const Query& q : queries) {
+    std::vector<Detection> found;
+    for (const Candidate& c : q.candidates) {
+      const Stats* found_stats = statsOf(c.id);
+      if (!found_stats || found_stats->pixels < static_cast<std::size_t>(noise_.min_pixels)) continue;
+      if (std::find(reported.begin(), reported.end(), c.id) != reported.end()) continue;
+      if (noise_.miss_rate > 0.0 && rng.bernoulli(noise_.miss_rate)) continue;
+      const Stats& s = *found_stats;
+      Detection d;
+      d.instance_id = c.id;
+      d.query = *q.text;
+      d.cls = q.cls;
+      d.name = c.name;
+      d.is_person = c.person;
+      d.is_region = c.region;
+      d.confidence = std::clamp(0.9 + (noise_.confidence_sd > 0 ? rng.normal(0.0, noise_.confidence_sd) : 0.0), 0.0, 1.0);
+      auto jitter = [&](int v, int hi) {
+        const double j = noise_.box_jitter_px > 0 ? rng.normal(0.0, noise_.box_jitter_px) : 0.0;
+        return std::clamp(static_cast<int>(std::lround(v + j)), 0, hi);
+      };
+      d.box_x0 = jitter(s.x0, W - 1), d.box_y0 = jitter(s.y0, H - 1), d.box_x1 = jitter(s.x1, W - 1), d.box_y1 = jitter(s.y1, H - 1);
+      d.pixels = s.pixels;
+      for (int v = s.y0; v <= s.y1; ++v)
+        for (int u = s.x0; u <= s.x1;) {
+          if (frame.instance[frame.index(u, v)] != c.id) {
+            ++u;
+            continue;
+          }
+          const int start = u;
+          while (u <= s.x1 && frame.instance[frame.index(u, v)] == c.id) ++u;
+          d.mask.push_back({v, start, u - 1});
+        }
+      d.footprint = c.footprint;
+      d.world_position = c.centre ? *c.centre : Vec2(s.world_sum / static_cast<double>(s.pixels));
+      found.push_back(std::move(d));
     }
     std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.instance_id < b.instance_id; });
     for (Detection& d : found) {
