@@ -341,6 +341,30 @@ TEST_CASE("realtime clock: the fast loop keeps driving while the model thinks", 
   CHECK(std::abs(lisn::wrapAngle(r.record.robot[k].yaw - r.record.robot[0].yaw)) > 0.3);
 }
 
+TEST_CASE("realtime clock: a slow reply's tool calls still see its own request's view", "[vlm]") {
+  // The model takes longer than the slow loop's period, so newer requests are made while it
+  // thinks (its reply is then dropped, as documented); the perception it calls meanwhile must
+  // still be its own request's (under ASan, a freed one is an error), and the episode waits
+  // for it before its tools go.
+  FakeServer server;
+  server.script({{200, toolCallReply("segment_social_entities", {{"object_names", "doctor"}}).dump(), std::nullopt, 500},
+                 {200, textReply("done").dump()}});
+  lisn::VlmModulator vlm(config(server));
+  const auto task = lisn::sim::findTask("follow_doctor");
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.clock = lisn::sim::Clock::kRealtime;
+  ecfg.max_time_s = 1.0;
+  ecfg.modulation_period_s = 0.1;
+  const auto r = lisn::sim::runEpisode(task, 0, 0, 0, &vlm, ecfg);
+  const auto requests = server.requests();
+  REQUIRE(requests.size() >= 3);  // the first exchange's two rounds, and newer requests
+  const json first = json::parse(requests[0]), answer = json::parse(requests[1]);
+  CHECK(first["messages"].back()["content"][0]["text"] == "Current view at t = 0.000000 s.");
+  CHECK(answer["messages"].back()["role"] == "tool");
+  CHECK(answer["messages"].back()["content"] == "marked Doctor_1 (#1, doctor)");  // seen from the start pose
+  CHECK(r.sim_time_s >= 0.9);
+}
+
 TEST_CASE("the baselines over the wire: no tools, one round, their answers parsed", "[vlm][baselines]") {
   FakeServer server;
   struct Eyes final : lisn::PerceptionTools {  // a doctor at (3, 1)

@@ -214,7 +214,33 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     }
     perception = std::make_unique<Perception>(scene, config.perception_noise, deriveSeed({result.episode_seed, 0x9e5c}));
   }
-  std::unique_ptr<SnapshotPerceptionTools> request_tools;
+  // Each request's perception tools live until its reply is in: on the realtime clock a model
+  // on a worker thread may still call them after newer requests were made. Their frames'
+  // buffers are reused by the next renders.
+  struct RequestTools {
+    double requested_at_s;
+    std::unique_ptr<SnapshotPerceptionTools> tools;
+  };
+  std::deque<RequestTools> live_tools;
+  CameraFrame spare_frame;
+  auto replied = [&](double requested_at_s) {
+    while (!live_tools.empty() && live_tools.front().requested_at_s <= requested_at_s) {
+      spare_frame = live_tools.front().tools->releaseFrame();
+      live_tools.pop_front();
+    }
+  };
+  // Declared after live_tools, so that however the episode ends, a request still out on the
+  // realtime clock is waited for before its tools go.
+  struct DrainOnExit {
+    Modulator* modulator;
+    ~DrainOnExit() {
+      try {
+        while (modulator && modulator->wait()) {
+        }
+      } catch (...) {  // nothing to report to: the episode is over
+      }
+    }
+  } drain_on_exit{config.clock == Clock::kRealtime ? modulator : nullptr};
 
   // Task goal test (for ending the episode when it is reached, as Arena does).
   std::vector<const NamedRegion*> goal_regions;
@@ -385,7 +411,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.instruction = task.instruction;
       obs.robot = robot;
       obs.params = &controller.params();
-      CameraFrame frame;
+      CameraFrame frame = std::move(spare_frame);
       // Only a view sent or kept needs colour; perception reads depth and instances.
       const bool view_wanted = config.encode_view || config.keep_views;
       renderer->renderCamera(world, config.camera, frame, view_wanted ? Renderer::Fill::kAll : Renderer::Fill::kDepthAndInstance);
@@ -401,15 +427,16 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
         if (config.keep_views) result.views.push_back({t, view->jpeg});
         obs.view = std::move(view);
       }
-      request_tools = std::make_unique<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(),
-                                                                world.dynamicObjects());
-      obs.perception = request_tools.get();
+      live_tools.push_back({t, std::make_unique<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(),
+                                                                          world.dynamicObjects())});
+      obs.perception = live_tools.back().tools.get();
       modulator->request(obs);
       // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
       // the request runs on while the sim goes on at wall speed (polled below).
       if (config.clock == Clock::kRealtime) {
         realtime_outstanding = true;
       } else if (auto reply = modulator->wait()) {
+        replied(reply->requested_at_s);
         if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
         const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
                                                                                            : config.latency.seconds;
@@ -426,6 +453,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       if (config.clock == Clock::kRealtime && realtime_outstanding) {
         if (auto reply = modulator->poll()) {  // it lands when it lands
           realtime_outstanding = false;
+          replied(reply->requested_at_s);
           if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
           pending.emplace_back(t, std::move(*reply));
         }

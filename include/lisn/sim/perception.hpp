@@ -19,6 +19,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace lisn::sim {
@@ -74,6 +75,8 @@ class SnapshotPerceptionTools final : public PerceptionTools {
   std::vector<PerceivedInstance> segment(std::span<const std::string> names) override;
   PerceivedPoints point(std::string_view text) override;
   [[nodiscard]] const CameraFrame& frame() const { return frame_; }
+  /// Hands the frame back (its buffers to reuse); the tools see an empty frame after.
+  CameraFrame releaseFrame() { return std::exchange(frame_, CameraFrame{}); }
 
  private:
   Perception& perception_;
