@@ -352,9 +352,10 @@ TEST_CASE("the LiDAR's inline edge test gives b2EdgeShape::RayCast's fractions b
 
 TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scenes", "[sim][lidar]") {
   // World::scan tests each beam against the static edges binned by direction for the scan's
-  // origin (the fan); World::castRay walks the grid. Both must give Box2D's fraction.
+  // origin (the fan), and the moving fixtures binned the same way; World::castRay walks the
+  // grid and tries every moving fixture. Both must give Box2D's fraction.
   lisn::Rng rng(5);
-  std::size_t beams = 0, hits = 0, mismatches = 0;
+  std::size_t beams = 0, hits = 0, mismatches = 0, moving_hits = 0;
   for (const char* name : {"follow_doctor", "forklift_hurry"}) {
     const Task task = findTask(name);
     const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
@@ -371,11 +372,13 @@ TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scen
         const double single = world.castRay(scan.origin.position, first + step * i, l.range_m, true);
         ++beams;
         hits += single < l.range_m;
+        moving_hits += single < world.castRay(scan.origin.position, first + step * i, l.range_m, false);  // a person
         mismatches += static_cast<float>(single) != scan.ranges[static_cast<std::size_t>(i)];
       }
     }
   }
   CHECK(beams == 24u * 720u);
   CHECK(hits > beams / 2);
+  CHECK(moving_hits > 300);  // 497 beams see a person first
   CHECK(mismatches == 0);
 }

@@ -82,6 +82,11 @@ struct World::Impl : public b2ContactListener {
     DirectionSpan span;
   };
   mutable std::vector<Moving> moving;
+  // For a scan, the moving fixtures filed by the directions they cover from its origin (those
+  // whose box holds the origin in every direction), as the fan files the static edges.
+  mutable AngleBins<std::uint32_t> moving_bins;
+  mutable std::vector<std::uint32_t> moving_everywhere;
+  mutable bool moving_binned = false;  // for the spans of the last refreshMovingBoxes
 
   std::vector<CollisionEvent> collisions;
   std::vector<std::pair<std::uintptr_t, int>> touching;  // other fixture tag → contact count
@@ -461,6 +466,17 @@ struct World::Impl : public b2ContactListener {
       box = detail::RayIndex::box(f);
       span = detail::RayIndex::spanOf(box, origin);
     }
+    moving_binned = false;
+  }
+  void binMoving() const {
+    moving_bins.clear();
+    moving_everywhere.clear();
+    for (std::uint32_t i = 0; i < moving.size(); ++i) {
+      if (moving[i].span.all) moving_everywhere.push_back(i);
+      else moving_bins.add(i, moving[i].span);
+    }
+    moving_bins.build();
+    moving_binned = true;
   }
 
   // b2World::RayCast's closest hit, bit for bit (ray_index.hpp says why): the least fraction
@@ -470,18 +486,25 @@ struct World::Impl : public b2ContactListener {
   float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people, double fan_length = 0.0) const {
     const double direction = pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x),
                                               static_cast<double>(p2.y) - static_cast<double>(p1.y)));
-    float best = fan_length > 0.0 && static_rays.fanReadyFor(p1, fan_length) ? static_rays.closestStaticInFan(p1, p2, direction)
-                                                                            : static_rays.closestStatic(p1, p2);
-    for (const auto& [f, box, span] : moving) {
-      if (!span.covers(direction)) continue;
-      if (!include_people && tagOf(f->GetUserData().pointer) == Tag::kPedestrian) continue;
-      if (!detail::RayIndex::mayHit(box, p1, p2)) continue;
+    const bool in_fan = fan_length > 0.0 && static_rays.fanReadyFor(p1, fan_length);
+    float best = in_fan ? static_rays.closestStaticInFan(p1, p2, direction) : static_rays.closestStatic(p1, p2);
+    // The least fraction does not depend on the order the fixtures are tried in.
+    auto test = [&](const Moving& m) {
+      if (!m.span.covers(direction)) return;
+      if (!include_people && tagOf(m.fixture->GetUserData().pointer) == Tag::kPedestrian) return;
+      if (!detail::RayIndex::mayHit(m.box, p1, p2)) return;
       b2RayCastInput in;
       in.p1 = p1;
       in.p2 = p2;
       in.maxFraction = 1.0f;
       b2RayCastOutput out;
-      if (f->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
+      if (m.fixture->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
+    };
+    if (in_fan && moving_binned) {
+      for (const std::uint32_t i : moving_everywhere) test(moving[i]);
+      for (const std::uint32_t i : moving_bins.row(AngleBins<std::uint32_t>::of(direction))) test(moving[i]);
+    } else {
+      for (const Moving& m : moving) test(m);
     }
     return best;
   }
@@ -546,6 +569,7 @@ void World::scan(LidarScan& out) {
   const double first = r.pose.yaw - (l.beams > 1 ? l.fov_rad / 2.0 : 0.0);
   impl_->refreshMovingBoxes(toB2(r.pose.position));
   const bool fan = impl_->static_rays.prepareFan(toB2(r.pose.position), l.range_m);
+  if (fan) impl_->binMoving();
   for (int i = 0; i < l.beams; ++i) {
     const double angle = first + step * i;
     const Vec2 unit = unitFromAngle(angle);  // once per beam: the cast and the point share it
