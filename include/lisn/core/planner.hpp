@@ -123,32 +123,45 @@ class AStarPlanner {
         break;
       }
       const Cell c = g.cellAt(ci);
-      // Away from the border every neighbour is in the grid: index arithmetic, no checks.
-      const bool interior = c.x > 0 && c.y > 0 && c.x < g.width - 1 && c.y < g.height - 1;
-      for (int k = 0; k < 8; ++k) {
-        const Cell n{c.x + kDx[k], c.y + kDy[k]};
-        std::size_t ni;
-        if (interior) {
-          ni = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k] + kDy[k] * w);
-        } else {
-          if (!g.contains(n)) continue;
-          ni = g.index(n);
-        }
-        if (stamp_[ni] == closed_stamp_ || !passable(master[ni])) continue;
-        if (k >= 4) {  // no corner cutting
-          const bool sides = interior ? passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k])]) &&
-                                            passable(master[static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDy[k] * w)])
-                                      : passable(map.cost({c.x + kDx[k], c.y})) && passable(map.cost({c.x, c.y + kDy[k]}));
-          if (!sides) continue;
-        }
-        const double step = step_[k < 4 ? 0 : 1][master[ni]];
-        const double cand = g_cost_[ci] + step;
+      const double g_here = g_cost_[ci];
+      // A neighbour reached by step k: relax it (the same for interior and border cells).
+      auto relax = [&](int k, std::size_t ni, Cell n) {
+        const double cand = g_here + step_[k < 4 ? 0 : 1][master[ni]];
         touch(ni);
         if (cand < g_cost_[ni]) {
           g_cost_[ni] = cand;
           parent_step_[ni] = static_cast<std::uint8_t>(k);
           pushOpen(cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni));
         }
+      };
+      if (c.x > 0 && c.y > 0 && c.x < g.width - 1 && c.y < g.height - 1) {
+        // Away from the border every neighbour is in the grid: index arithmetic, no checks,
+        // and the straight neighbours' passability reused by the corner test.
+        const auto at = [&](int k) { return static_cast<std::size_t>(static_cast<std::ptrdiff_t>(ci) + kDx[k] + kDy[k] * w); };
+        bool open_side[4];
+#pragma GCC unroll 4
+        for (int k = 0; k < 4; ++k) {
+          const std::size_t ni = at(k);
+          open_side[k] = passable(master[ni]);
+          if (open_side[k] && stamp_[ni] != closed_stamp_) relax(k, ni, {c.x + kDx[k], c.y + kDy[k]});
+        }
+#pragma GCC unroll 4
+        for (int k = 4; k < 8; ++k) {
+          // Step k is (kDx, kDy): its sides are the straight steps along x (0 or 1) and y (2 or 3).
+          if (!open_side[kDx[k] > 0 ? 0 : 1] || !open_side[kDy[k] > 0 ? 2 : 3]) continue;
+          const std::size_t ni = at(k);
+          if (stamp_[ni] == closed_stamp_ || !passable(master[ni])) continue;
+          relax(k, ni, {c.x + kDx[k], c.y + kDy[k]});
+        }
+        continue;
+      }
+      for (int k = 0; k < 8; ++k) {
+        const Cell n{c.x + kDx[k], c.y + kDy[k]};
+        if (!g.contains(n)) continue;
+        const std::size_t ni = g.index(n);
+        if (stamp_[ni] == closed_stamp_ || !passable(master[ni])) continue;
+        if (k >= 4 && !(passable(map.cost({c.x + kDx[k], c.y})) && passable(map.cost({c.x, c.y + kDy[k]})))) continue;  // no corner cutting
+        relax(k, ni, n);
       }
     }
     if (!found) return fail(out, PlanStatus::kNoPath);
