@@ -104,6 +104,16 @@ TEST_CASE("AngleBins files items under their directions with a bin of slack, in 
   CHECK(has(5, {}));
   CHECK(lisn::AngleBins<int, 8>::of(-0.1) == 7);  // wraps
   CHECK(lisn::AngleBins<int, 8>::of(4.2) == 0);
+  // The fast path inside [0, 4) and the wrapping one agree at its ends.
+  CHECK(lisn::AngleBins<int, 8>::of(0.0) == 0);
+  CHECK(lisn::AngleBins<int, 8>::of(-0.0) == 0);
+  CHECK(lisn::AngleBins<int, 8>::of(0.4999) == 0);
+  CHECK(lisn::AngleBins<int, 8>::of(0.5) == 1);
+  CHECK(lisn::AngleBins<int, 8>::of(std::nextafter(4.0, 0.0)) == 7);
+  CHECK(lisn::AngleBins<int, 8>::of(4.0) == 0);
+  CHECK(lisn::AngleBins<int, 8>::of(-4.0) == 0);
+  CHECK(lisn::AngleBins<int, 8>::of(-1e-300) == 7);
+  CHECK(lisn::AngleBins<int, 8>::of(8.6) == 1);
   bins.clear();
   bins.build();
   CHECK(has(0, {}));

@@ -122,7 +122,12 @@ class AngleBins {
   static constexpr int kCount = kBins;
   static int wrap(int b) { return (b % kBins + kBins) % kBins; }
   /// The bin of a pseudo-angle (any real number: it wraps).
-  static int of(double pseudo) { return wrap(static_cast<int>(std::floor(pseudo / 4.0 * kBins))); }
+  static int of(double pseudo) {
+    const double x = pseudo / 4.0 * kBins;
+    // pseudoAngle's own range, [0, 4): truncation is the floor there, and no wrap is needed.
+    if (x >= 0.0 && x < kBins) return static_cast<int>(x);
+    return wrap(static_cast<int>(std::floor(x)));
+  }
   /// The first bin and the number of further bins `span` covers, slack included (`span` must
   /// not be `all`).
   static std::pair<int, int> binsOf(const DirectionSpan& span) {
