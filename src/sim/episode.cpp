@@ -214,23 +214,19 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     }
     perception = std::make_unique<Perception>(scene, config.perception_noise, deriveSeed({result.episode_seed, 0x9e5c}));
   }
-  // Each request's perception tools live until its reply is in: on the realtime clock a model
-  // on a worker thread may still call them after newer requests were made. Their frames'
-  // buffers are reused by the next renders.
-  struct RequestTools {
-    double requested_at_s;
-    std::unique_ptr<SnapshotPerceptionTools> tools;
-  };
-  std::deque<RequestTools> live_tools;
+  // Each request's perception tools are shared with the modulator's copy of the request: on
+  // the realtime clock a model on a worker thread may still call them after newer requests
+  // were made. On the lockstep clock the reply is in (wait() synchronises with the worker)
+  // before the next request, so the next render reuses the last frame's buffers.
+  std::shared_ptr<SnapshotPerceptionTools> last_tools;
   CameraFrame spare_frame;
-  auto replied = [&](double requested_at_s) {
-    while (!live_tools.empty() && live_tools.front().requested_at_s <= requested_at_s) {
-      spare_frame = live_tools.front().tools->releaseFrame();
-      live_tools.pop_front();
-    }
+  auto reclaimFrame = [&] {
+    if (config.clock == Clock::kLockstep && last_tools && last_tools.use_count() == 1) spare_frame = last_tools->releaseFrame();
+    last_tools.reset();
   };
-  // Declared after live_tools, so that however the episode ends, a request still out on the
-  // realtime clock is waited for before its tools go.
+  // Declared after the tools and the perception they read, so that however the episode ends,
+  // a request still out on the realtime clock is waited for before they go (and its reply
+  // never reaches a later episode).
   struct DrainOnExit {
     Modulator* modulator;
     ~DrainOnExit() {
@@ -411,6 +407,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.instruction = task.instruction;
       obs.robot = robot;
       obs.params = &controller.params();
+      reclaimFrame();
       CameraFrame frame = std::move(spare_frame);
       // Only a view sent or kept needs colour; perception reads depth and instances.
       const bool view_wanted = config.encode_view || config.keep_views;
@@ -427,16 +424,15 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
         if (config.keep_views) result.views.push_back({t, view->jpeg});
         obs.view = std::move(view);
       }
-      live_tools.push_back({t, std::make_unique<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(),
-                                                                          world.dynamicObjects())});
-      obs.perception = live_tools.back().tools.get();
+      last_tools = std::make_shared<SnapshotPerceptionTools>(*perception, std::move(frame), world.pedestrians(), world.dynamicObjects());
+      obs.perception = last_tools.get();
+      obs.perception_owner = last_tools;
       modulator->request(obs);
       // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
       // the request runs on while the sim goes on at wall speed (polled below).
       if (config.clock == Clock::kRealtime) {
         realtime_outstanding = true;
       } else if (auto reply = modulator->wait()) {
-        replied(reply->requested_at_s);
         if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
         const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
                                                                                            : config.latency.seconds;
@@ -453,7 +449,6 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       if (config.clock == Clock::kRealtime && realtime_outstanding) {
         if (auto reply = modulator->poll()) {  // it lands when it lands
           realtime_outstanding = false;
-          replied(reply->requested_at_s);
           if (reply->measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply->measured_latency_s);
           pending.emplace_back(t, std::move(*reply));
         }

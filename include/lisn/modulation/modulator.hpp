@@ -139,6 +139,9 @@ struct Observation {
   const ControllerParams* params = nullptr;  ///< the controller's current parameters
   std::optional<Vec2> given_goal;            ///< the task's navigation goal, when every method is given it
   PerceptionTools* perception = nullptr;
+  /// Optional: owns `perception`. An asynchronous modulator keeps its copy of the observation
+  /// while the request is queued or running, so the tools outlive newer requests.
+  std::shared_ptr<PerceptionTools> perception_owner{};
   std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
   std::vector<CandidateAction> candidates;   ///< VLM-Nav's numbered actions, as drawn on the view
 };
