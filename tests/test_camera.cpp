@@ -9,6 +9,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <cmath>
+#include <tuple>
+
 using Catch::Matchers::WithinAbs;
 using lisn::Vec2;
 using namespace lisn::sim;
@@ -357,4 +360,41 @@ TEST_CASE("segment's statistics are those of a count over every pixel", "[sim][c
   }
   CHECK(regions >= 3);
   CHECK(people >= 3);
+}
+
+TEST_CASE("the floor raster's cell is floor(offset / 0.05 m) to the last bit, on every cell border", "[sim][camera]") {
+  // The renderer finds a floor point's 5 cm raster cell by a multiplication, falling back to
+  // the division near a border. Points on and a hair either side of every border must land
+  // in the cell the division gives: compared with that cell's centre, which no rounding can
+  // misplace.
+  constexpr double kCell = 0.05;
+  std::size_t borders = 0, sensitive = 0, wrong = 0;
+  for (const char* name : {"follow_doctor", "forklift_careful"}) {
+    const Task task = findTask(name);
+    const Renderer renderer(task.scene);
+    const Vec2 lo = task.scene.bounds_min, hi = task.scene.bounds_max;
+    const auto lookup = [&](const Vec2& p) {
+      int region = -9;
+      const Rgb c = renderer.floorColor(p, &region);
+      return std::tuple{c.r, c.g, c.b, region};
+    };
+    const auto centreOf = [&](const Vec2& p) {
+      const double cx = std::floor((p.x() - lo.x()) / kCell), cy = std::floor((p.y() - lo.y()) / kCell);
+      return Vec2(lo.x() + (cx + 0.5) * kCell, lo.y() + (cy + 0.5) * kCell);
+    };
+    for (int k = 0; lo.x() + k * kCell <= hi.x(); ++k)
+      for (int j = 0; lo.y() + j * kCell <= hi.y(); j += 3) {
+        const double bx = lo.x() + k * kCell, by = lo.y() + j * kCell;
+        for (const double dx : {std::nextafter(bx, -1e9) - bx, 0.0, std::nextafter(bx, 1e9) - bx, 1e-12, -1e-12})
+          for (const Vec2& p : {Vec2(bx + dx, by + 0.5 * kCell), Vec2(bx + 0.5 * kCell, by + dx), Vec2(bx + dx, by + dx)}) {
+            ++borders;
+            const Vec2 c = centreOf(p);
+            wrong += lookup(p) != lookup(c);
+            sensitive += lookup(c) != lookup(c - Vec2(kCell, 0)) || lookup(c) != lookup(c - Vec2(0, kCell));
+          }
+      }
+  }
+  CHECK(borders > 100000);
+  CHECK(sensitive > 1000);  // points where the neighbouring cell would have looked different
+  CHECK(wrong == 0);
 }

@@ -117,6 +117,7 @@ struct Renderer::Impl {
   // Floor raster.
   int fw = 0, fh = 0;
   std::vector<Rgb> floor_rgb;
+  Rgb floor_base{};  // the scene's floor colour, outside every region and beyond the raster
   std::vector<std::int16_t> floor_region;
 
   explicit Impl(const Scene& s) : scene(s) {
@@ -149,7 +150,8 @@ struct Renderer::Impl {
     const Vec2 size = scene.bounds_max - scene.bounds_min;
     fw = static_cast<int>(std::ceil(size.x() / kFloorCell));
     fh = static_cast<int>(std::ceil(size.y() / kFloorCell));
-    floor_rgb.assign(static_cast<std::size_t>(fw) * static_cast<std::size_t>(fh), parseColor(scene.style.floor_color));
+    floor_base = parseColor(scene.style.floor_color);
+    floor_rgb.assign(static_cast<std::size_t>(fw) * static_cast<std::size_t>(fh), floor_base);
     floor_region.assign(floor_rgb.size(), -1);
     std::vector<double> areas;
     for (const NamedRegion& r : scene.regions) areas.push_back(std::abs(signedArea(r.polygon)));
@@ -192,16 +194,34 @@ struct Renderer::Impl {
       }
   }
 
-  Rgb floorAt(const Vec2& p, int* region) const {
-    const int x = static_cast<int>(std::floor((p.x() - scene.bounds_min.x()) / kFloorCell));
-    const int y = static_cast<int>(std::floor((p.y() - scene.bounds_min.y()) / kFloorCell));
-    if (x < 0 || y < 0 || x >= fw || y >= fh) {
-      if (region) *region = -1;
-      return parseColor(scene.style.floor_color);
+  // floor(v / kFloorCell), the floor raster's cell of an offset v (m). A multiplication by
+  // the reciprocal differs from the division by under 1e-9 for |q| < 1e6, so away from a
+  // whole number (by 1e-7) both have the same floor; near one, the division itself decides.
+  static int floorCellOf(double v) {
+    constexpr double kInverse = 1.0 / kFloorCell;
+    const double q = v * kInverse;
+    if (q >= 0.0 && q < 1e6) {  // where truncation is the floor
+      const int down = static_cast<int>(q);
+      const double frac = q - down;
+      if (frac > 1e-7 && frac < 1.0 - 1e-7) return down;
     }
-    const std::size_t idx = static_cast<std::size_t>(y) * static_cast<std::size_t>(fw) + static_cast<std::size_t>(x);
-    if (region) *region = floor_region[idx];
-    return floor_rgb[idx];
+    return static_cast<int>(std::floor(v / kFloorCell));
+  }
+  // The raster index of the floor under `p`, or -1 outside the raster.
+  std::ptrdiff_t floorIndex(const Vec2& p) const {
+    const int x = floorCellOf(p.x() - scene.bounds_min.x());
+    const int y = floorCellOf(p.y() - scene.bounds_min.y());
+    if (x < 0 || y < 0 || x >= fw || y >= fh) return -1;
+    return static_cast<std::ptrdiff_t>(y) * fw + x;
+  }
+  Rgb floorAt(const Vec2& p, int* region) const {
+    const std::ptrdiff_t idx = floorIndex(p);
+    if (region) *region = idx < 0 ? -1 : floor_region[static_cast<std::size_t>(idx)];
+    return idx < 0 ? floor_base : floor_rgb[static_cast<std::size_t>(idx)];
+  }
+  int regionAt(const Vec2& p) const {
+    const std::ptrdiff_t idx = floorIndex(p);
+    return idx < 0 ? -1 : floor_region[static_cast<std::size_t>(idx)];
   }
 
   Rgb fog(Rgb c, double d) const { return mix(c, haze, std::min(0.45, d / 45.0)); }
@@ -280,12 +300,13 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const int haze = mixWeight(std::min(0.45, d / 45.0));  // im.fog's, once per row
     const float depth = static_cast<float>(d);
     for (int u = 0; u < W; ++u) {
+      const Vec2 p = row_start + static_cast<double>(u) * row_step;
       int region = -1;
-      const Rgb floor = im.floorAt(row_start + static_cast<double>(u) * row_step, &region);
+      if (colour) out.image.set(u, v, mixFixed(im.floorAt(p, &region), im.haze, haze));
+      else region = im.regionAt(p);
       const std::size_t i = out.index(u, v);
       out.depth[i] = depth;
       out.instance[i] = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
-      if (colour) out.image.set(u, v, mixFixed(floor, im.haze, haze));
     }
   }
 
