@@ -355,7 +355,7 @@ TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scen
   // origin (the fan), and the moving fixtures binned the same way; World::castRay walks the
   // grid and tries every moving fixture. Both must give Box2D's fraction.
   lisn::Rng rng(5);
-  std::size_t beams = 0, hits = 0, mismatches = 0, moving_hits = 0;
+  std::size_t beams = 0, hits = 0, mismatches = 0, moving_hits = 0, same_pose = 0;
   for (const char* name : {"follow_doctor", "forklift_hurry"}) {
     const Task task = findTask(name);
     const auto ic = randomizeInitialConditions(task, task.scenarios[0], 0, 0.267);
@@ -365,20 +365,30 @@ TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scen
       World world(task.scene, start, ic.pedestrians, WorldConfig{}, 1);
       for (int s = 0; s < 20; ++s) world.step();  // people and objects move off their starts
       LidarScan scan;
-      world.scan(scan);
-      const LidarSpec& l = world.config().lidar;
-      const double step = l.fov_rad / (l.beams - 1), first = scan.origin.yaw - l.fov_rad / 2.0;
-      for (int i = 0; i < l.beams; ++i) {
-        const double single = world.castRay(scan.origin.position, first + step * i, l.range_m, true);
-        ++beams;
-        hits += single < l.range_m;
-        moving_hits += single < world.castRay(scan.origin.position, first + step * i, l.range_m, false);  // a person
-        mismatches += static_cast<float>(single) != scan.ranges[static_cast<std::size_t>(i)];
+      // The second scan is from the same pose (the robot stands still while people move): it
+      // reuses the first's beams and static hits and casts only the moving fixtures.
+      for (int again = 0; again < 2; ++again) {
+        if (again) {
+          const lisn::Pose2 before = world.robot().pose;
+          for (int s = 0; s < 25; ++s) world.step();
+          same_pose += world.robot().pose.position == before.position && world.robot().pose.yaw == before.yaw;
+        }
+        world.scan(scan);
+        const LidarSpec& l = world.config().lidar;
+        const double step = l.fov_rad / (l.beams - 1), first = scan.origin.yaw - l.fov_rad / 2.0;
+        for (int i = 0; i < l.beams; ++i) {
+          const double single = world.castRay(scan.origin.position, first + step * i, l.range_m, true);
+          ++beams;
+          hits += single < l.range_m;
+          moving_hits += single < world.castRay(scan.origin.position, first + step * i, l.range_m, false);  // a person
+          mismatches += static_cast<float>(single) != scan.ranges[static_cast<std::size_t>(i)];
+        }
       }
     }
   }
-  CHECK(beams == 24u * 720u);
+  CHECK(same_pose >= 12);  // the reuse was exercised
+  CHECK(beams == 48u * 720u);
   CHECK(hits > beams / 2);
-  CHECK(moving_hits > 300);  // 497 beams see a person first
+  CHECK(moving_hits > 600);  // about a thousand beams see a person first
   CHECK(mismatches == 0);
 }

@@ -13,6 +13,7 @@
 #include <box2d/box2d.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -86,7 +87,6 @@ struct World::Impl : public b2ContactListener {
   // whose box holds the origin in every direction), as the fan files the static edges.
   mutable AngleBins<std::uint32_t> moving_bins;
   mutable std::vector<std::uint32_t> moving_everywhere;
-  mutable bool moving_binned = false;  // for the spans of the last refreshMovingBoxes
 
   std::vector<CollisionEvent> collisions;
   std::vector<std::pair<std::uintptr_t, int>> touching;  // other fixture tag → contact count
@@ -466,7 +466,6 @@ struct World::Impl : public b2ContactListener {
       box = detail::RayIndex::box(f);
       span = detail::RayIndex::spanOf(box, origin);
     }
-    moving_binned = false;
   }
   void binMoving() const {
     moving_bins.clear();
@@ -476,19 +475,21 @@ struct World::Impl : public b2ContactListener {
       else moving_bins.add(i, moving[i].span);
     }
     moving_bins.build();
-    moving_binned = true;
   }
 
   // b2World::RayCast's closest hit, bit for bit (ray_index.hpp says why): the least fraction
   // over the static fixtures and the moving ones the ray may touch; 1 when nothing is hit.
-  // The moving fixtures' spans must be from p1. `fan_length` > 0: the ray belongs to the
-  // scan prepared by static_rays.prepareFan with that length (checked).
-  float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people, double fan_length = 0.0) const {
-    const double direction = pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x),
-                                              static_cast<double>(p2.y) - static_cast<double>(p1.y)));
-    const bool in_fan = fan_length > 0.0 && static_rays.fanReadyFor(p1, fan_length);
-    float best = in_fan ? static_rays.closestStaticInFan(p1, p2, direction) : static_rays.closestStatic(p1, p2);
-    // The least fraction does not depend on the order the fixtures are tried in.
+  // The moving fixtures' spans must be from p1. (A scan does the same in two halves, with the
+  // static edges binned for its origin: World::scan.)
+  float closestFraction(const b2Vec2& p1, const b2Vec2& p2, bool include_people) const {
+    return closestMoving(p1, p2, directionOf(p1, p2), include_people, false, static_rays.closestStatic(p1, p2));
+  }
+  static double directionOf(const b2Vec2& p1, const b2Vec2& p2) {
+    return pseudoAngle(Vec2(static_cast<double>(p2.x) - static_cast<double>(p1.x), static_cast<double>(p2.y) - static_cast<double>(p1.y)));
+  }
+  // The least of `best` and the moving fixtures' fractions (the order they are tried in does
+  // not matter). `binned`: binMoving's bins are for p1 (right after refreshMovingBoxes(p1)).
+  float closestMoving(const b2Vec2& p1, const b2Vec2& p2, double direction, bool include_people, bool binned, float best) const {
     auto test = [&](const Moving& m) {
       if (!m.span.covers(direction)) return;
       if (!include_people && tagOf(m.fixture->GetUserData().pointer) == Tag::kPedestrian) return;
@@ -500,7 +501,7 @@ struct World::Impl : public b2ContactListener {
       b2RayCastOutput out;
       if (m.fixture->RayCast(&out, in, 0) && out.fraction < best) best = out.fraction;
     };
-    if (in_fan && moving_binned) {
+    if (binned) {
       for (const std::uint32_t i : moving_everywhere) test(moving[i]);
       for (const std::uint32_t i : moving_bins.row(AngleBins<std::uint32_t>::of(direction))) test(moving[i]);
     } else {
@@ -509,15 +510,31 @@ struct World::Impl : public b2ContactListener {
     return best;
   }
 
+  // The static half of the last scan, per beam: a scan from the same pose (a robot standing
+  // still) has the same beams and the same static hits, so only the moving fixtures are cast.
+  struct StaticScan {
+    bool valid = false;
+    Vec2 origin = Vec2::Zero();
+    double first = 0.0, step = 0.0, range = 0.0;
+    int beams = 0;
+    bool fan = false;  // its static hits came through static_rays' fan (prepared for its origin)
+    std::vector<Vec2> units;
+    std::vector<double> directions;
+    std::vector<float> fractions;
+    [[nodiscard]] bool sameAs(const Vec2& o, double f, double s, double r, int n) const {
+      return valid && o.x() == origin.x() && o.y() == origin.y() && f == first && s == step && r == range && n == beams;
+    }
+  };
+  StaticScan static_scan;
+
   double castRay(const Vec2& from, double angle, double max_range, bool include_people) const {
     refreshMovingBoxes(toB2(from));
     return castRayAlong(from, unitFromAngle(angle), max_range, include_people);
   }
   // The moving fixtures' spans must be fresh from `from` (refreshMovingBoxes).
-  // `in_fan`: a beam of the scan whose fan static_rays has prepared.
-  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people, bool in_fan = false) const {
+  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people) const {
     const Vec2 to = from + max_range * unit;
-    return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people, in_fan ? max_range : 0.0)) * max_range;
+    return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people)) * max_range;
   }
 };
 
@@ -567,21 +584,41 @@ void World::scan(LidarScan& out) {
   out.ranges.resize(static_cast<std::size_t>(l.beams));
   const double step = l.beams > 1 ? l.fov_rad / (l.beams - 1) : 0.0;
   const double first = r.pose.yaw - (l.beams > 1 ? l.fov_rad / 2.0 : 0.0);
-  impl_->refreshMovingBoxes(toB2(r.pose.position));
-  const bool fan = impl_->static_rays.prepareFan(toB2(r.pose.position), l.range_m);
-  if (fan) impl_->binMoving();
+  const b2Vec2 from = toB2(r.pose.position);
+  impl_->refreshMovingBoxes(from);
+  Impl::StaticScan& cache = impl_->static_scan;
+  const bool reuse = cache.sameAs(r.pose.position, first, step, l.range_m, l.beams);
+  if (!reuse) {
+    cache.valid = false;
+    cache.fan = impl_->static_rays.prepareFan(from, l.range_m);
+    cache.origin = r.pose.position, cache.first = first, cache.step = step, cache.range = l.range_m, cache.beams = l.beams;
+    cache.units.resize(static_cast<std::size_t>(l.beams));  // no allocation once sized
+    cache.directions.resize(static_cast<std::size_t>(l.beams));
+    cache.fractions.resize(static_cast<std::size_t>(l.beams));
+  }
+  impl_->binMoving();
   for (int i = 0; i < l.beams; ++i) {
-    const double angle = first + step * i;
-    const Vec2 unit = unitFromAngle(angle);  // once per beam: the cast and the point share it
-    double range = impl_->castRayAlong(r.pose.position, unit, l.range_m, true, fan);
+    const auto k = static_cast<std::size_t>(i);
+    if (!reuse) {
+      const double angle = first + step * i;
+      cache.units[k] = unitFromAngle(angle);  // once per beam: the cast and the point share it
+      const b2Vec2 to = toB2(r.pose.position + l.range_m * cache.units[k]);
+      cache.directions[k] = Impl::directionOf(from, to);
+      assert(!cache.fan || impl_->static_rays.fanReadyFor(from, l.range_m));
+      cache.fractions[k] = cache.fan ? impl_->static_rays.closestStaticInFan(from, to, cache.directions[k]) : impl_->static_rays.closestStatic(from, to);
+    }
+    const Vec2& unit = cache.units[k];
+    const b2Vec2 to = toB2(r.pose.position + l.range_m * unit);
+    double range = static_cast<double>(impl_->closestMoving(from, to, cache.directions[k], true, true, cache.fractions[k])) * l.range_m;
     // Draws are made for every beam, hit or not, so the noise sequence never depends on the scene.
     const double noise = l.noise_sd_m > 0.0 ? impl_->rng.normal(0.0, l.noise_sd_m) : 0.0;
     const bool dropped = l.dropout > 0.0 && impl_->rng.bernoulli(l.dropout);
     if (range < l.range_m) range = std::clamp(range + noise, 0.0, l.range_m);
     if (dropped) range = l.range_m;
-    out.ranges[static_cast<std::size_t>(i)] = static_cast<float>(range);
-    out.points[static_cast<std::size_t>(i)] = r.pose.position + range * unit;
+    out.ranges[k] = static_cast<float>(range);
+    out.points[k] = r.pose.position + range * unit;
   }
+  cache.valid = true;
 }
 
 }  // namespace lisn::sim
