@@ -597,18 +597,16 @@ void World::scan(LidarScan& out) {
     cache.fractions.resize(static_cast<std::size_t>(l.beams));
   }
   impl_->binMoving();
+  assert(reuse || !cache.fan || impl_->static_rays.fanReadyFor(from, l.range_m));
   for (int i = 0; i < l.beams; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    if (!reuse) {
-      const double angle = first + step * i;
-      cache.units[k] = unitFromAngle(angle);  // once per beam: the cast and the point share it
-      const b2Vec2 to = toB2(r.pose.position + l.range_m * cache.units[k]);
-      cache.directions[k] = Impl::directionOf(from, to);
-      assert(!cache.fan || impl_->static_rays.fanReadyFor(from, l.range_m));
-      cache.fractions[k] = cache.fan ? impl_->static_rays.closestStaticInFan(from, to, cache.directions[k]) : impl_->static_rays.closestStatic(from, to);
-    }
+    if (!reuse) cache.units[k] = unitFromAngle(first + step * i);  // once per beam: the cast and the point share it
     const Vec2& unit = cache.units[k];
     const b2Vec2 to = toB2(r.pose.position + l.range_m * unit);
+    if (!reuse) {
+      cache.directions[k] = Impl::directionOf(from, to);
+      cache.fractions[k] = cache.fan ? impl_->static_rays.closestStaticInFan(from, to, cache.directions[k]) : impl_->static_rays.closestStatic(from, to);
+    }
     double range = static_cast<double>(impl_->closestMoving(from, to, cache.directions[k], true, true, cache.fractions[k])) * l.range_m;
     // Draws are made for every beam, hit or not, so the noise sequence never depends on the scene.
     const double noise = l.noise_sd_m > 0.0 ? impl_->rng.normal(0.0, l.noise_sd_m) : 0.0;
