@@ -302,7 +302,10 @@ class AStarPlanner {
   bool popOpen(std::uint32_t& index) {
     while (heap_.empty()) {
       if (++cursor_ >= buckets_used_) return false;
-      for (std::uint32_t i = bucket_head_[cursor_]; i != kNone; i = pool_next_[i]) heap_.push_back(pool_[i]);
+      // A filed key whose cell has been expanded since is stale (a better key for the cell
+      // came first): dropped here, not pushed and popped to be skipped. A third of the keys.
+      for (std::uint32_t i = bucket_head_[cursor_]; i != kNone; i = pool_next_[i])
+        if (stamp_[static_cast<std::uint32_t>(pool_[i])] != closed_stamp_) heap_.push_back(pool_[i]);
       std::make_heap(heap_.begin(), heap_.end(), std::greater<>{});
     }
     std::pop_heap(heap_.begin(), heap_.end(), std::greater<>{});
