@@ -3,6 +3,7 @@
 // their routes, contacts, the robot's limits; then episodes: determinism (also across
 // threads), modulation timing, and one plain-SFM scenario per LISN task.
 #include "lisn/core/random.hpp"
+#include "lisn/modulation/rules.hpp"
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
@@ -208,6 +209,37 @@ TEST_CASE("episodes are deterministic, also on two threads at once", "[sim][dete
   th2.join();
   CHECK(t1 == a);
   CHECK(t2 == w_serial);
+}
+
+TEST_CASE("an episode's results and views do not depend on what its thread ran before", "[sim][determinism]") {
+  // Each thread keeps its last episode's camera frame for its next: the frame must decide
+  // nothing. The same episode on a fresh thread, and after episodes of another scene with
+  // and without colour, gives the same results and the same views, byte for byte.
+  const Task desk = findTask("reception_desk"), warehouse = findTask("forklift_careful");
+  EpisodeConfig views_cfg;
+  views_cfg.max_time_s = 12.0;  // requests at t = 0 and t = 10
+  views_cfg.keep_views = true;
+  EpisodeConfig depth_cfg = views_cfg;
+  depth_cfg.keep_views = false;
+  const auto run = [](const Task& task, const EpisodeConfig& cfg) {
+    lisn::RuleBasedModulator rules;
+    return runEpisode(task, 0, 0, 3, &rules, cfg);
+  };
+  EpisodeResult fresh, after_others;
+  std::thread([&] { fresh = run(desk, views_cfg); }).join();
+  std::thread([&] {
+    (void)run(desk, depth_cfg);
+    (void)run(warehouse, depth_cfg);
+    (void)run(warehouse, views_cfg);  // its last frame, colour and all, is the next one's first
+    after_others = run(desk, views_cfg);
+  }).join();
+  REQUIRE(fresh.views.size() == 2);
+  REQUIRE(after_others.views.size() == 2);
+  for (std::size_t k = 0; k < fresh.views.size(); ++k) {
+    CHECK(fresh.views[k].t == after_others.views[k].t);
+    CHECK(fresh.views[k].jpeg == after_others.views[k].jpeg);
+  }
+  CHECK(episodeJson(fresh) == episodeJson(after_others));
 }
 
 TEST_CASE("repeats randomise the initial conditions within the task's bounds", "[sim]") {

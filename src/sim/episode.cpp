@@ -135,6 +135,11 @@ Velocity scoreCandidates(const RobotState& robot, const std::optional<Vec2>& goa
 }
 Json optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
 
+// The last lockstep frame of this thread's last episode, kept for its next: a fresh 2.4 MB
+// frame costs some 600 page faults, which on a VM took longer than the render itself. Every
+// render writes every pixel of the buffers it keeps, so what they held decides nothing.
+thread_local CameraFrame thread_spare_frame;
+
 }  // namespace
 
 std::uint64_t episodeSeed(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed) {
@@ -219,7 +224,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   // were made. On the lockstep clock the reply is in (wait() synchronises with the worker)
   // before the next request, so the next render reuses the last frame's buffers.
   std::shared_ptr<SnapshotPerceptionTools> last_tools;
-  CameraFrame spare_frame;
+  CameraFrame spare_frame = std::exchange(thread_spare_frame, CameraFrame{});
   auto reclaimFrame = [&] {
     if (config.clock == Clock::kLockstep && last_tools && last_tools.use_count() == 1) spare_frame = last_tools->releaseFrame();
     last_tools.reset();
@@ -548,6 +553,9 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       std::this_thread::sleep_until(due);
     }
   }
+
+  reclaimFrame();
+  if (!spare_frame.depth.empty()) thread_spare_frame = std::move(spare_frame);  // for this thread's next episode
 
   result.sim_time_s = result.record.t.empty() ? 0.0 : result.record.t.back();
   result.record.collisions.assign(world.collisions().begin(), world.collisions().end());

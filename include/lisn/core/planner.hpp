@@ -222,6 +222,10 @@ class AStarPlanner {
   }
   void resize(std::size_t n) {
     if (g_cost_.size() == n) return;
+    // The open list of a plan across the map holds about a key per cell: reserved once, it
+    // never grows by copying (measured: a third of an episode's page faults).
+    pool_.reserve(n);
+    pool_next_.reserve(n);
     g_cost_.assign(n, 0.0);
     parent_step_.assign(n, kNoStep);
     stamp_.assign(n, 0);
