@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // The renderer and the perception stand-ins: geometry of the projection checked by hand,
 // occlusion, signs, markings, segment and point, annotation, encoding.
+#include "lisn/core/random.hpp"
 #include "lisn/sim/camera.hpp"
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/perception.hpp"
@@ -10,6 +11,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <map>
+#include <optional>
 #include <tuple>
 
 using Catch::Matchers::WithinAbs;
@@ -397,4 +400,63 @@ TEST_CASE("the floor raster's cell is floor(offset / 0.05 m) to the last bit, on
   CHECK(borders > 100000);
   CHECK(sensitive > 1000);  // points where the neighbouring cell would have looked different
   CHECK(wrong == 0);
+}
+
+TEST_CASE("every floor pixel shows the region and colour of its own floor point", "[sim][camera]") {
+  // The renderer fills a row's floor in runs of pixels that share a raster cell. Per pixel,
+  // the floor point of column u on row v is the row's start plus u steps (the formula the
+  // renderer documents); the raster's region there must be the pixel's instance, and its
+  // colour must be drawn the same wherever it appears in the row (a row has one haze), so a
+  // pixel given a neighbour's cell shows up as one raster colour drawn two ways.
+  std::size_t floor_pixels = 0, region_changes = 0, colour_changes = 0, wrong_region = 0, wrong_colour = 0;
+  for (const char* name : {"public_area", "forklift_careful"}) {
+    const Task task = findTask(name);
+    const Renderer renderer(task.scene);
+    lisn::Rng rng(11);
+    for (int k = 0; k < 30; ++k) {
+      const lisn::Pose2 pose{Vec2(rng.uniform(task.scene.bounds_min.x(), task.scene.bounds_max.x()),
+                                  rng.uniform(task.scene.bounds_min.y(), task.scene.bounds_max.y())),
+                             rng.uniform(-3.14, 3.14)};
+      World world(task.scene, pose, {}, WorldConfig{}, 1);
+      CameraFrame frame;
+      const bool colour = k % 3 != 0;
+      renderer.renderCamera(world, CameraSpec{}, frame, colour ? Renderer::Fill::kAll : Renderer::Fill::kDepthAndInstance);
+      const double f = frame.focal(), cx = 0.5 * frame.spec.width, horizon = frame.horizonRow();
+      const Vec2 pos = frame.pose.position, fwd = frame.pose.heading(), left = lisn::leftNormal(fwd);
+      for (int v = 0; v < frame.spec.height; ++v) {
+        const double below = v + 0.5 - horizon;
+        if (!(below > 0)) continue;
+        const double d = f * frame.spec.height_m / below;
+        if (!(d < frame.spec.max_depth_m)) continue;
+        const Vec2 row_start = pos + d * fwd + (d * (cx - 0.5) / f) * left;
+        const Vec2 row_step = -(d / f) * left;
+        std::optional<std::int32_t> previous_region;
+        std::optional<std::tuple<int, int, int>> previous_colour;
+        std::map<std::tuple<int, int, int>, std::tuple<int, int, int>> drawn_as, drawn_from;
+        for (int u = 0; u < frame.spec.width; ++u) {
+          const std::int32_t got = frame.instance[frame.index(u, v)];
+          if (got != instance::kFloor && (got < instance::kRegionBase || got >= instance::kSignBase)) continue;  // a wall, a person
+          int region = -9;
+          const Rgb raw_rgb = renderer.floorColor(Vec2(row_start + static_cast<double>(u) * row_step), &region);
+          const std::int32_t expected = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
+          ++floor_pixels;
+          wrong_region += got != expected;
+          region_changes += previous_region && expected != *previous_region;
+          previous_region = expected;
+          if (!colour) continue;
+          const Rgb shown_rgb = frame.image.at(u, v);
+          const std::tuple<int, int, int> raw{raw_rgb.r, raw_rgb.g, raw_rgb.b}, shown{shown_rgb.r, shown_rgb.g, shown_rgb.b};
+          wrong_colour += drawn_as.try_emplace(raw, shown).first->second != shown;
+          wrong_colour += drawn_from.try_emplace(shown, raw).first->second != raw;
+          colour_changes += previous_colour && raw != *previous_colour;
+          previous_colour = raw;
+        }
+      }
+    }
+  }
+  CHECK(floor_pixels > 3000000);
+  CHECK(region_changes > 5000);  // where the region changes along a row: the runs' ends
+  CHECK(colour_changes > 5000);  // tile lines and markings: more ends
+  CHECK(wrong_region == 0);
+  CHECK(wrong_colour == 0);
 }

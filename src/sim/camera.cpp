@@ -207,13 +207,16 @@ struct Renderer::Impl {
     }
     return static_cast<int>(std::floor(v / kFloorCell));
   }
-  // The raster index of the floor under `p`, or -1 outside the raster.
-  std::ptrdiff_t floorIndex(const Vec2& p) const {
-    const int x = floorCellOf(p.x() - scene.bounds_min.x());
-    const int y = floorCellOf(p.y() - scene.bounds_min.y());
-    if (x < 0 || y < 0 || x >= fw || y >= fh) return -1;
-    return static_cast<std::ptrdiff_t>(y) * fw + x;
+  // The raster cell of the floor under `p` (it may lie outside the raster).
+  Cell floorCell(const Vec2& p) const {
+    return {floorCellOf(p.x() - scene.bounds_min.x()), floorCellOf(p.y() - scene.bounds_min.y())};
   }
+  std::ptrdiff_t floorIndex(Cell c) const {
+    if (c.x < 0 || c.y < 0 || c.x >= fw || c.y >= fh) return -1;
+    return static_cast<std::ptrdiff_t>(c.y) * fw + c.x;
+  }
+  // The raster index of the floor under `p`, or -1 outside the raster.
+  std::ptrdiff_t floorIndex(const Vec2& p) const { return floorIndex(floorCell(p)); }
   Rgb floorAt(const Vec2& p, int* region) const {
     const std::ptrdiff_t idx = floorIndex(p);
     if (region) *region = idx < 0 ? -1 : floor_region[static_cast<std::size_t>(idx)];
@@ -299,14 +302,47 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const Vec2 row_step = -(d / f) * left;
     const int haze = mixWeight(std::min(0.45, d / 45.0));  // im.fog's, once per row
     const float depth = static_cast<float>(d);
-    for (int u = 0; u < W; ++u) {
-      const Vec2 p = row_start + static_cast<double>(u) * row_step;
-      int region = -1;
-      if (colour) out.image.set(u, v, mixFixed(im.floorAt(p, &region), im.haze, haze));
-      else region = im.regionAt(p);
-      const std::size_t i = out.index(u, v);
-      out.depth[i] = depth;
-      out.instance[i] = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
+    const auto point = [&](int u) { return Vec2(row_start + static_cast<double>(u) * row_step); };
+    // Pixels u..last, all on the floor cell `c`.
+    const auto floorRun = [&](int u, int last, Cell c) {
+      const std::ptrdiff_t idx = im.floorIndex(c);
+      const int region = idx < 0 ? -1 : im.floor_region[static_cast<std::size_t>(idx)];
+      const std::int32_t id = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
+      const std::size_t i0 = out.index(u, v), n_run = static_cast<std::size_t>(last - u + 1);
+      std::fill_n(out.depth.begin() + static_cast<std::ptrdiff_t>(i0), n_run, depth);
+      std::fill_n(out.instance.begin() + static_cast<std::ptrdiff_t>(i0), n_run, id);
+      if (colour) {
+        const Rgb rgb = mixFixed(idx < 0 ? im.floor_base : im.floor_rgb[static_cast<std::size_t>(idx)], im.haze, haze);
+        for (int k = u; k <= last; ++k) out.image.set(k, v, rgb);
+      }
+    };
+    // Near rows cross a floor cell in many pixels. The point's x and y are each monotone in
+    // u (every operation of `point` is), and so are their cells (floorCellOf is
+    // floor(v / kFloorCell)): when pixels u and last fall in one cell, every pixel between
+    // does. So a run is guessed from where the line leaves the cell and taken only when its
+    // last pixel checks; otherwise the pixel is done alone. Far rows step over a cell a pixel.
+    const double per_pixel = std::max(std::abs(row_step.x()), std::abs(row_step.y()));
+    if (!(per_pixel < 0.25 * kFloorCell)) {
+      for (int u = 0; u < W; ++u) floorRun(u, u, im.floorCell(point(u)));
+      continue;
+    }
+    // Pixels from a point at offset `off` (m, from the raster's corner) in cell `c` to the
+    // border the line crosses first, along one axis; a little short, to stay inside.
+    const auto pixelsLeft = [](double off, int c, double step) {
+      if (step == 0.0) return std::numeric_limits<double>::infinity();
+      const double border = (step > 0.0 ? c + 1 : c) * kFloorCell;
+      return (border - off) / step - 0.01;
+    };
+    for (int u = 0; u < W;) {
+      const Vec2 p = point(u);
+      const Cell c = im.floorCell(p);
+      const double left_x = pixelsLeft(p.x() - im.scene.bounds_min.x(), c.x, row_step.x());
+      const double left_y = pixelsLeft(p.y() - im.scene.bounds_min.y(), c.y, row_step.y());
+      const double reach = std::min({left_x, left_y, static_cast<double>(W - 1 - u)});
+      int last = reach >= 1.0 ? u + static_cast<int>(reach) : u;
+      if (last > u && !(im.floorCell(point(last)) == c)) last = u;
+      floorRun(u, last, c);
+      u = last + 1;
     }
   }
 
@@ -355,13 +391,20 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
       const Vec2 e = (s.b - s.a).normalized();
       const double incidence = std::abs(dir.x() * e.y() - dir.y() * e.x());  // |cos| to the normal
       const Rgb lit = colour ? im.fog(shade(s.color, 0.72 + 0.28 * incidence), d) : Rgb{};
-      for (int v = v0; v <= v1; ++v) {
-        auto c = [&] {
-          if (s.sign < 0) return lit;
+      // write()'s depth test without its bounds checks: u is a column and v0..v1 are rows.
+      const double surface_depth = d - (s.sign >= 0 ? 0.02 : 0.0);
+      std::size_t i = out.index(u, v0);
+      for (int v = v0; v <= v1; ++v, i += static_cast<std::size_t>(W)) {
+        if (!(surface_depth < out.depth[i])) continue;
+        out.depth[i] = static_cast<float>(surface_depth);
+        out.instance[i] = s.instance;
+        if (!colour) continue;
+        if (s.sign < 0) {
+          out.image.set(u, v, lit);
+        } else {
           const double z = cam_h - (v + 0.5 - horizon) * d / f;
-          return im.fog(im.signColor(s, along, (s.z1 - z) / (s.z1 - s.z0)), d);
-        };
-        write(u, v, d - (s.sign >= 0 ? 0.02 : 0.0), c, s.instance);
+          out.image.set(u, v, im.fog(im.signColor(s, along, (s.z1 - z) / (s.z1 - s.z0)), d));
+        }
       }
     };
     for (std::size_t k = 0; k < im.surfaces.size(); ++k) {
