@@ -130,7 +130,9 @@ TEST_CASE("a depth-and-instance render fills the same buffers and no image", "[s
     for (int k = 0; k < 50; ++k) world.step();  // people move into view
     Renderer renderer(task.scene);
     CameraFrame full, bare;
-    bare.image = Image(4, 4);  // a stale image from an earlier frame must not survive
+    bare.image = Image(4, 4);  // a stale image from an earlier frame must not survive,
+    bare.depth.assign(640 * 480, -1.0f);  // nor stale depths and ids in buffers of the right size
+    bare.instance.assign(640 * 480, 12345);
     renderer.renderCamera(world, CameraSpec{}, full);
     renderer.renderCamera(world, CameraSpec{}, bare, Renderer::Fill::kDepthAndInstance);
     CHECK(bare.depth == full.depth);

@@ -272,9 +272,10 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   } else if (out.image.width != W || out.image.height != H) {
     out.image = Image(W, H);
   }
+  // Sized only: the ceiling-and-floor pass below writes every pixel of both buffers.
   const std::size_t n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
-  out.depth.assign(n, std::numeric_limits<float>::infinity());
-  out.instance.assign(n, instance::kNone);
+  out.depth.resize(n);
+  out.instance.resize(n);
   const double f = out.focal(), cx = 0.5 * W, horizon = out.horizonRow(), cam_h = spec.height_m;
   const Vec2 pos = out.pose.position, fwd = out.pose.heading(), left = leftNormal(fwd);
 
@@ -293,7 +294,10 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   for (int v = 0; v < H; ++v) {
     const double below = v + 0.5 - horizon;
     const double d = below > 0 ? f * cam_h / below : std::numeric_limits<double>::infinity();
-    if (!(d < spec.max_depth_m)) {
+    if (!(d < spec.max_depth_m)) {  // nothing: the ceiling, or floor beyond the range
+      const auto row = static_cast<std::ptrdiff_t>(out.index(0, v));
+      std::fill_n(out.depth.begin() + row, W, std::numeric_limits<float>::infinity());
+      std::fill_n(out.instance.begin() + row, W, instance::kNone);
       if (colour)
         for (int u = 0; u < W; ++u) out.image.set(u, v, im.ceiling);
       continue;
@@ -308,9 +312,11 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
       const std::ptrdiff_t idx = im.floorIndex(c);
       const int region = idx < 0 ? -1 : im.floor_region[static_cast<std::size_t>(idx)];
       const std::int32_t id = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
-      const std::size_t i0 = out.index(u, v), n_run = static_cast<std::size_t>(last - u + 1);
-      std::fill_n(out.depth.begin() + static_cast<std::ptrdiff_t>(i0), n_run, depth);
-      std::fill_n(out.instance.begin() + static_cast<std::ptrdiff_t>(i0), n_run, id);
+      const std::size_t i0 = out.index(u, v);
+      for (std::size_t i = i0; i <= i0 + static_cast<std::size_t>(last - u); ++i) {
+        out.depth[i] = depth;
+        out.instance[i] = id;
+      }
       if (colour) {
         const Rgb rgb = mixFixed(idx < 0 ? im.floor_base : im.floor_rgb[static_cast<std::size_t>(idx)], im.haze, haze);
         for (int k = u; k <= last; ++k) out.image.set(k, v, rgb);
