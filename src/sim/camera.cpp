@@ -290,7 +290,8 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   };
 
   // Ceiling, then floor casting below the horizon. Along a row the depth is constant and the
-  // floor point moves linearly with the column, so each pixel is one step and one lookup.
+  // floor point moves linearly with the column: a pixel is one step and one raster lookup, or
+  // a run of pixels on one raster cell is one lookup.
   for (int v = 0; v < H; ++v) {
     const double below = v + 0.5 - horizon;
     const double d = below > 0 ? f * cam_h / below : std::numeric_limits<double>::infinity();

@@ -15,6 +15,7 @@
 #include <memory>
 #include <sstream>
 #include <thread>
+#include <utility>
 #include <stdexcept>
 
 #include "lisn/core/random.hpp"
