@@ -215,17 +215,13 @@ struct Renderer::Impl {
     if (c.x < 0 || c.y < 0 || c.x >= fw || c.y >= fh) return -1;
     return static_cast<std::ptrdiff_t>(c.y) * fw + c.x;
   }
-  // The raster index of the floor under `p`, or -1 outside the raster.
-  std::ptrdiff_t floorIndex(const Vec2& p) const { return floorIndex(floorCell(p)); }
-  Rgb floorAt(const Vec2& p, int* region) const {
-    const std::ptrdiff_t idx = floorIndex(p);
+  // The floor's colour and region (-1: none) on raster cell `c`, or under `p`.
+  Rgb floorAt(Cell c, int* region) const {
+    const std::ptrdiff_t idx = floorIndex(c);
     if (region) *region = idx < 0 ? -1 : floor_region[static_cast<std::size_t>(idx)];
     return idx < 0 ? floor_base : floor_rgb[static_cast<std::size_t>(idx)];
   }
-  int regionAt(const Vec2& p) const {
-    const std::ptrdiff_t idx = floorIndex(p);
-    return idx < 0 ? -1 : floor_region[static_cast<std::size_t>(idx)];
-  }
+  Rgb floorAt(const Vec2& p, int* region) const { return floorAt(floorCell(p), region); }
 
   Rgb fog(Rgb c, double d) const { return mix(c, haze, std::min(0.45, d / 45.0)); }
 
@@ -310,8 +306,8 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
     const auto point = [&](int u) { return Vec2(row_start + static_cast<double>(u) * row_step); };
     // Pixels u..last, all on the floor cell `c`.
     const auto floorRun = [&](int u, int last, Cell c) {
-      const std::ptrdiff_t idx = im.floorIndex(c);
-      const int region = idx < 0 ? -1 : im.floor_region[static_cast<std::size_t>(idx)];
+      int region = -1;
+      const Rgb raw = im.floorAt(c, &region);
       const std::int32_t id = region >= 0 ? instance::kRegionBase + region : instance::kFloor;
       const std::size_t i0 = out.index(u, v);
       for (std::size_t i = i0; i <= i0 + static_cast<std::size_t>(last - u); ++i) {
@@ -319,7 +315,7 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
         out.instance[i] = id;
       }
       if (colour) {
-        const Rgb rgb = mixFixed(idx < 0 ? im.floor_base : im.floor_rgb[static_cast<std::size_t>(idx)], im.haze, haze);
+        const Rgb rgb = mixFixed(raw, im.haze, haze);
         for (int k = u; k <= last; ++k) out.image.set(k, v, rgb);
       }
     };

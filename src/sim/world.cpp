@@ -528,12 +528,8 @@ struct World::Impl : public b2ContactListener {
   StaticScan static_scan;
 
   double castRay(const Vec2& from, double angle, double max_range, bool include_people) const {
-    refreshMovingBoxes(toB2(from));
-    return castRayAlong(from, unitFromAngle(angle), max_range, include_people);
-  }
-  // The moving fixtures' spans must be fresh from `from` (refreshMovingBoxes).
-  double castRayAlong(const Vec2& from, const Vec2& unit, double max_range, bool include_people) const {
-    const Vec2 to = from + max_range * unit;
+    refreshMovingBoxes(toB2(from));  // closestFraction needs the spans from `from`
+    const Vec2 to = from + max_range * unitFromAngle(angle);
     return static_cast<double>(closestFraction(toB2(from), toB2(to), include_people)) * max_range;
   }
 };
