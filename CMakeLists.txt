@@ -57,17 +57,16 @@ target_compile_definitions(lisn_modulation PRIVATE LISN_SOURCE_TASKS_DIR="${CMAK
 target_include_directories(lisn_modulation PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
-# lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. Box2D and
-# nlohmann-json stay private: no public header includes them.
-add_library(lisn_sim STATIC src/sim/world.cpp src/sim/task_loader.cpp src/sim/episode.cpp src/sim/image.cpp
-            src/sim/camera.cpp src/sim/perception.cpp)
-add_library(lisn::sim ALIAS lisn_sim)
-set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(lisn_sim PUBLIC lisn_modulation PRIVATE box2d::box2d nlohmann_json::nlohmann_json PkgConfig::STB
-                      $<BUILD_INTERFACE:lisn_warnings>)
-target_compile_definitions(lisn_sim PRIVATE
-  LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks"
-  LISN_INSTALL_TASKS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lisn/tasks")
+# lisn::nav — the fast–slow system a robot runs: the Navigator (costmap, planner, controller,
+# goal, follow target, the modulations waiting to apply), the three fast loops and the method
+# registry. No simulator, no Box2D: a robot links this and feeds it real scans.
+add_library(lisn_nav STATIC src/nav/navigator.cpp src/nav/social_force_loop.cpp src/nav/waypoint_tracker.cpp
+            src/nav/candidate_scorer.cpp src/nav/methods.cpp)
+add_library(lisn::nav ALIAS lisn_nav)
+set_target_properties(lisn_nav PROPERTIES EXPORT_NAME nav POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(lisn_nav PUBLIC lisn_modulation PRIVATE $<BUILD_INTERFACE:lisn_warnings>)
+
+add_subdirectory(sim)
 
 if(LISN_BUILD_EXAMPLES)
   add_subdirectory(examples)
@@ -83,8 +82,8 @@ if(LISN_BUILD_TESTS)
 endif()
 
 if(LISN_INSTALL)
-  install(DIRECTORY include/lisn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(TARGETS lisn_core lisn_modulation lisn_sim EXPORT lisnTargets)
+  install(DIRECTORY include/lisn sim/include/lisn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(TARGETS lisn_core lisn_modulation lisn_nav lisn_sim EXPORT lisnTargets)
   install(DIRECTORY tasks/ DESTINATION ${CMAKE_INSTALL_DATADIR}/lisn/tasks FILES_MATCHING PATTERN "*.json" PATTERN "*.md")
   install(EXPORT lisnTargets NAMESPACE lisn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
   configure_package_config_file(cmake/lisnConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake

@@ -28,7 +28,7 @@ catch_discover_tests(lisn_tests)
 string(TOUPPER "${CMAKE_BUILD_TYPE}" lisn_build_type)
 if(NOT "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${lisn_build_type}}" MATCHES "-fsanitize=")
   add_executable(lisn_alloc_tests test_allocation.cpp)
-  target_link_libraries(lisn_alloc_tests PRIVATE lisn_test_main lisn::core lisn_warnings)
+  target_link_libraries(lisn_alloc_tests PRIVATE lisn_test_main lisn::nav lisn_warnings)
   # GCC 12 cannot see that the replaced operator new pairs with the replaced delete.
   target_compile_options(lisn_alloc_tests PRIVATE -Wno-mismatched-new-delete)
   catch_discover_tests(lisn_alloc_tests)

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
-// The fast loop allocates nothing in steady state: a costmap update from a 720-beam scan, the
-// social layer's entities moving, the replanning rule (with replans), and the SFM controller's
-// command, counted by a replacement operator new in this executable alone.
-#include "lisn/core/planner.hpp"
-#include "lisn/core/sfm_controller.hpp"
+// The navigator's tick allocates nothing in steady state: a costmap update from a 720-beam
+// scan, the social layer's entities moving with their tracks, the replanning rule (with
+// replans), and the SFM controller's command, counted by a replacement operator new in this
+// executable alone. The same Navigator::tick the episode, lisn_perf and lisn_bench_core drive.
+#include "lisn/nav/navigator.hpp"
+#include "lisn/nav/social_force_loop.hpp"
 
 #include <catch2/catch.hpp>
 
@@ -37,17 +38,28 @@ TEST_CASE("the fast loop allocates nothing in steady state", "[core][alloc]") {
   const Vec2 c[4] = {Vec2(0, 0), Vec2(20, 0), Vec2(20, 20), Vec2(0, 20)};
   for (int i = 0; i < 4; ++i) room.segments.push_back({c[i], c[(i + 1) % 4]});
   room.segments.push_back({Vec2(10, 0), Vec2(10, 16)});
-  lisn::LayeredCostmap costmap(lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(20.5, 20.5), 0.1), room);
-  for (int k = 1; k <= 10; ++k) costmap.social().setEntity({.id = k, .position = Vec2(2.0 + k, 5.0)});
-  lisn::GlobalPlanner planner;
-  lisn::SfmController controller;
-  controller.reserve(32, 1024);
+  lisn::Navigator nav(lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(20.5, 20.5), 0.1), room,
+                      std::make_unique<lisn::SocialForceLoop>(), {.reserve_people = 32, .reserve_scan_points = 1024});
   std::vector<Vec2> scan(720);
   std::vector<lisn::TrackedPerson> people(20);
+  std::vector<lisn::TrackedObject> tracks(20);
   lisn::RobotState robot;
   robot.pose = {Vec2(3, 3), 0.3};
-  const Vec2 goal(17, 3);
+  nav.setGoal({Vec2(17, 3), std::nullopt});
   auto person = [](int k, double t) { return Vec2(5.0 + 0.5 * k * 0.4 + std::cos(t + k), 8.0 + std::sin(t + k)); };
+  auto track = [&](double t) {
+    for (int k = 0; k < 20; ++k) {
+      people[static_cast<std::size_t>(k)] = {k + 1, person(k, t), Vec2(0.1, 0.0)};
+      tracks[static_cast<std::size_t>(k)] = {k + 1, person(k, t)};
+    }
+  };
+  {
+    lisn::ModulationReply marks;  // social entities on ten of the people
+    for (int k = 1; k <= 10; ++k) marks.modulation.entities.push_back({.target_id = k, .label = "person"});
+    track(0.0);
+    nav.apply(marks, {.robot = robot, .tracks = tracks});
+  }
+  std::size_t replans = 0;
   auto step = [&](int i) {
     const double t = 0.1 * i;
     for (int b = 0; b < 720; ++b) {  // a return on the nearest wall, or people nearby: analytic
@@ -68,18 +80,10 @@ TEST_CASE("the fast loop allocates nothing in steady state", "[core][alloc]") {
       }
       scan[static_cast<std::size_t>(b)] = robot.pose.position + r * d;
     }
-    costmap.updateScan(robot.pose.position, scan, 30.0);
-    for (int k = 1; k <= 10; ++k) costmap.social().moveEntity(k, person(k, t));
-    costmap.update();
-    planner.update(costmap, t, robot.pose.position, goal);
-    for (int k = 0; k < 20; ++k) people[static_cast<std::size_t>(k)] = {k + 1, person(k, t), Vec2(0.1, 0.0)};
-    lisn::ControllerInput in;
-    in.robot = robot;
-    in.path = planner.result().path;
-    in.people = people;
-    in.obstacle_points = scan;
-    in.time_s = t;
-    const lisn::ControllerCommand cmd = controller.computeCommand(in);
+    track(t);
+    const lisn::NavCommand cmd =
+        nav.tick({.time_s = t, .robot = robot, .scan = {robot.pose.position, scan, 30.0, t}, .people = people, .tracks = tracks});
+    replans += cmd.replanned ? 1 : 0;
     // Drive (a unicycle), so that the scan, the costmap and the plan keep changing.
     robot.pose.yaw += cmd.angular * 0.1;
     robot.pose.position += cmd.linear * 0.1 * Vec2(std::cos(robot.pose.yaw), std::sin(robot.pose.yaw));
@@ -87,13 +91,14 @@ TEST_CASE("the fast loop allocates nothing in steady state", "[core][alloc]") {
     robot.angular_velocity = cmd.angular;
   };
   for (int i = 0; i < 100; ++i) step(i);  // warm-up: buffers grow to their working sizes
-  const std::size_t plans_before = planner.plans();
+  const std::size_t replans_before = replans;
   const Vec2 before = robot.pose.position;
   g_allocations = 0;
   g_counting = true;
   for (int i = 100; i < 300; ++i) step(i);
   g_counting = false;
-  CHECK(planner.plans() - plans_before >= 15);  // replans happened in the counted window
+  CHECK(replans - replans_before >= 15);  // replans happened in the counted window
+  CHECK(nav.costmap().social().size() == 10);  // the entities were there to move
   CHECK((robot.pose.position - before).norm() > 1.0);  // and the robot moved
   CHECK(g_allocations.load() == 0);
 }

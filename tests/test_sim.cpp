@@ -8,7 +8,7 @@
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
 #include "scenes.hpp"
-#include "../src/sim/ray_index.hpp"
+#include "../sim/src/ray_index.hpp"
 
 #include <catch2/catch.hpp>
 

@@ -432,7 +432,7 @@ TEST_CASE("VLM-Nav over the wire drives the episode; record then replay byte-ide
   cfg.record_file = record.string();
   const auto task = lisn::sim::findTask("forklift_hurry");
   lisn::sim::EpisodeConfig ecfg;
-  ecfg.fast_loop = lisn::sim::FastLoop::kWaypointTracker;
+  ecfg.method = "vlm_nav";
   ecfg.max_time_s = 15.0;
   ecfg.latency.seconds = 1.0;
   ecfg.encode_view = true;

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 add_executable(lisn_bench_core bench_core.cpp)
-target_link_libraries(lisn_bench_core PRIVATE lisn::core lisn_warnings)
+target_link_libraries(lisn_bench_core PRIVATE lisn::nav lisn_warnings)
 add_executable(lisn_render lisn_render.cpp)
 target_link_libraries(lisn_render PRIVATE lisn::sim lisn_warnings)
 add_executable(lisn_bench lisn_bench.cpp)

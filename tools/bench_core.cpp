@@ -1,12 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
-// lisn_bench_core: wall-clock figures for the core's fast-loop stages on a synthetic 50 m ×
-// 50 m floor (outer walls, a grid of interior walls with doorways), 720-beam scans cast
-// analytically against the walls and 10 walking people, 10 social entities, 20 people in the
-// SFM. Prints median and p99 per stage. A benchmark, not a test: nothing here asserts.
+// lisn_bench_core: wall-clock figures for the navigator's tick (lisn::Navigator, the SFM fast
+// loop) on a synthetic 50 m × 50 m floor (outer walls, a grid of interior walls with
+// doorways), 720-beam scans cast analytically against the walls and 10 walking people, 10
+// social entities, 20 people in the SFM; no simulator. Prints median and p99 per stage. A
+// benchmark, not a test: nothing here asserts.
 //
 //   build/dev/tools/lisn_bench_core [--steps N] [--resolution M]
-#include <lisn/core/planner.hpp>
-#include <lisn/core/sfm_controller.hpp>
+#include <lisn/nav/navigator.hpp>
+#include <lisn/nav/social_force_loop.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -72,7 +73,8 @@ int main(int argc, char** argv) {
     for (double x = 0; x < 50; x += 10) wall(Vec2(x + 1.5, y), Vec2(x + 10, y));
 
   const auto t_build = Clock::now();
-  lisn::LayeredCostmap map(lisn::GridGeometry::covering(Vec2(0, 0), Vec2(50, 50), resolution), scene);
+  lisn::Navigator nav(lisn::GridGeometry::covering(Vec2(0, 0), Vec2(50, 50), resolution), scene,
+                      std::make_unique<lisn::SocialForceLoop>(), {.reserve_people = 32, .reserve_scan_points = 1024});
   const double build_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_build).count();
 
   std::vector<Vec2> people_pos, people_vel;
@@ -80,20 +82,27 @@ int main(int argc, char** argv) {
     people_pos.emplace_back(2.0 + 2.3 * k, 5.0 + (k % 4));
     people_vel.emplace_back(k % 2 ? 0.8 : -0.8, 0.3);
   }
-  for (int k = 0; k < 10; ++k)
-    map.social().setEntity({.id = k, .position = people_pos[static_cast<std::size_t>(k)], .cost_value = 254,
-                            .inflation_radius = 1.0, .decay_rate = 2.7685});
-
-  lisn::SfmController controller;
-  controller.reserve(32, 1024);
-  lisn::GlobalPlanner planner;
+  std::vector<lisn::TrackedPerson> tracked(20);
+  std::vector<lisn::TrackedObject> tracks(20);
+  auto track = [&] {
+    for (std::size_t k = 0; k < people_pos.size(); ++k) {
+      tracked[k] = {static_cast<int>(k), people_pos[k], people_vel[k]};
+      tracks[k] = {static_cast<int>(k), people_pos[k]};
+    }
+  };
+  lisn::RobotState robot{{Vec2(5, 5), 0.3}, 0.8, 0.0};
+  {
+    lisn::ModulationReply marks;  // social entities on the first ten people
+    for (int k = 0; k < 10; ++k) marks.modulation.entities.push_back({.target_id = k, .label = "person"});
+    track();
+    nav.apply(marks, {.robot = robot, .tracks = tracks});
+  }
+  const Vec2 goal(45, 45);
+  nav.setGoal({goal, std::nullopt});
   lisn::AStarPlanner astar;
   lisn::PlanResult plan;
   std::vector<Vec2> scan(720);
-  std::vector<lisn::TrackedPerson> tracked(20);
-  Stats scan_us, social_us, update_us, control_us, replan_us;
-  lisn::RobotState robot{{Vec2(5, 5), 0.3}, 0.8, 0.0};
-  const Vec2 goal(45, 45);
+  Stats scan_us, tick_us, tick_replan_us, replan_us;
 
   for (int step = 0; step < steps; ++step) {
     const double t = step * 0.1;
@@ -101,8 +110,8 @@ int main(int argc, char** argv) {
       people_pos[k] += people_vel[k] * 0.1;
       if (people_pos[k].x() < 1 || people_pos[k].x() > 49) people_vel[k].x() *= -1;
       if (people_pos[k].y() < 1 || people_pos[k].y() > 9) people_vel[k].y() *= -1;
-      tracked[k] = {static_cast<int>(k), people_pos[k], people_vel[k]};
     }
+    track();
     // The scan (analytic ray casts; not timed: it is the simulator's job).
     for (int b = 0; b < 720; ++b) {
       const double angle = robot.pose.yaw - 0.75 * lisn::kPi + b * (1.5 * lisn::kPi / 719.0);
@@ -112,43 +121,33 @@ int main(int argc, char** argv) {
       for (int k = 0; k < 10; ++k) best = std::min(best, rayCircle(robot.pose.position, d, people_pos[static_cast<std::size_t>(k)], 0.3));
       scan[static_cast<std::size_t>(b)] = robot.pose.position + best * d;
     }
+    const lisn::ScanInput scan_in{robot.pose.position, scan, 30.0, t};
     auto t0 = Clock::now();
-    map.updateScan(robot.pose.position, scan, 30.0);
+    nav.addScan(scan_in);
     auto t1 = Clock::now();
-    for (int k = 0; k < 10; ++k) map.social().moveEntity(k, people_pos[static_cast<std::size_t>(k)]);
+    const auto cmd = nav.tick({.time_s = t, .robot = robot, .scan = scan_in, .people = tracked, .tracks = tracks});
     auto t2 = Clock::now();
-    map.update();
-    auto t3 = Clock::now();
-    planner.update(map, t, robot.pose.position, goal);
-    lisn::ControllerInput in;
-    in.robot = robot;
-    in.path = planner.result().path;
-    in.people = tracked;
-    in.obstacle_points = scan;
-    in.time_s = t;
-    auto t4 = Clock::now();
-    const auto cmd = controller.computeCommand(in);
-    auto t5 = Clock::now();
-    scan_us.add(t1 - t0), social_us.add(t2 - t1), update_us.add(t3 - t2), control_us.add(t5 - t4);
+    scan_us.add(t1 - t0);
+    (cmd.replanned ? tick_replan_us : tick_us).add(t2 - t1);
     robot.linear_velocity = cmd.linear;
     robot.angular_velocity = cmd.angular;
     robot.pose.position += cmd.linear * 0.1 * robot.pose.heading();
     robot.pose.yaw = lisn::wrapAngle(robot.pose.yaw + cmd.angular * 0.1);
     if (step % 10 == 0) {
       auto r0 = Clock::now();
-      astar.plan(map, robot.pose.position, goal, plan);
+      astar.plan(nav.costmap(), robot.pose.position, goal, plan);
       replan_us.add(Clock::now() - r0);
     }
   }
+  const lisn::GridGeometry& g = nav.costmap().geometry();
   std::printf("lisn_bench_core: 50 m x 50 m at %.3f m (%d x %d cells), %d steps\n", resolution,
-              map.geometry().width, map.geometry().height, steps);
+              g.width, g.height, steps);
   std::printf("  costmap construction (static layer + distance transform): %.2f ms\n", build_ms);
-  std::printf("  %-46s %10s %10s\n", "stage", "median us", "p99 us");
-  auto row = [](const char* name, Stats& s) { std::printf("  %-46s %10.1f %10.1f\n", name, s.pct(0.5), s.pct(0.99)); };
+  std::printf("  %-52s %10s %10s\n", "stage", "median us", "p99 us");
+  auto row = [](const char* name, Stats& s) { std::printf("  %-52s %10.1f %10.1f\n", name, s.pct(0.5), s.pct(0.99)); };
   row("obstacle layer: 720-beam scan (mark + clear)", scan_us);
-  row("social layer: move 10 entities", social_us);
-  row("master update (inflation, social, regions)", update_us);
-  row("SFM controller step (20 people, 720 points)", control_us);
+  row("rest of the tick, no replan (entities, master, SFM)", tick_us);
+  row("rest of the tick, with a replan", tick_replan_us);
   row("A* replan to a goal ~57 m away", replan_us);
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <lisn/modulation/baselines.hpp>
 #include <lisn/modulation/rules.hpp>
 #include <lisn/modulation/vlm.hpp>
+#include <lisn/nav/methods.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
 
@@ -220,11 +221,7 @@ Options parseArgs(const std::vector<std::string>& args) {
   return o;
 }
 
-double defaultLatency(const std::string& method) {
-  if (method == "vlm_nav") return 9.07;
-  if (method == "vlm_social_nav") return 1.75;
-  return 7.09;
-}
+double defaultLatency(const std::string& method) { return MethodRegistry::global().at(method).default_latency_s; }
 
 struct Job {
   const Task* task;
@@ -240,30 +237,22 @@ struct Done {
 };
 
 EpisodeResult runJob(const Job& j, const Options& o) {
+  const Method& method = MethodRegistry::global().at(j.method);
   EpisodeConfig cfg;
+  cfg.method = j.method;
   cfg.renderer = j.renderer;
   cfg.max_time_s = o.max_time;
   if (o.realtime) cfg.clock = Clock::kRealtime;
   cfg.keep_views = o.views;
-  if (j.method == "vlm_nav") cfg.fast_loop = FastLoop::kWaypointTracker;
-  if (j.method == "vlm_social_nav") cfg.fast_loop = FastLoop::kCandidateScorer;
   std::unique_ptr<Modulator> modulator;
-  if (j.method != "sfm" && o.backend != "rules") {
-    VlmConfig vc = o.vlm;
-    vc.method = j.method == "vlm_nav" ? VlmConfig::Method::kVlmNav
-                : j.method == "vlm_social_nav" ? VlmConfig::Method::kVlmSocialNav
-                                               : VlmConfig::Method::kModulator;
-    vc.vlm_nav = cfg.vlm_nav_candidates;
-    if (o.backend == "vlm") modulator = std::make_unique<VlmModulator>(vc);
-    else modulator = std::make_unique<ReplayModulator>(o.recording, vc);  // one recording across the episodes, in order
-    cfg.encode_view = true;
-    cfg.latency.use_measured = o.measured_latency;
-  } else if (j.method == "modulator") {
-    modulator = std::make_unique<RuleBasedModulator>();
-  } else if (j.method == "vlm_nav") {
-    modulator = std::make_unique<VlmNavRules>(cfg.vlm_nav_candidates);
-  } else if (j.method == "vlm_social_nav") {
-    modulator = std::make_unique<VlmSocialNavRules>();
+  if (method.hasSlowLoop()) {
+    ModulatorBackend backend{.name = o.backend, .vlm = o.vlm, .recording = o.recording};
+    backend.vlm.vlm_nav = cfg.vlm_nav_candidates;
+    modulator = method.make_modulator(backend);
+    if (o.backend != "rules") {
+      cfg.encode_view = true;
+      cfg.latency.use_measured = o.measured_latency;
+    }
   }
   const auto lat = o.latency.find(j.method);
   cfg.latency.seconds = lat != o.latency.end() ? lat->second : defaultLatency(j.method);

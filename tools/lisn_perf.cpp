@@ -2,11 +2,13 @@
 // lisn_perf: the performance figures of docs/performance.md — median and p99 over repeated
 // runs, and the machine they ran on. A benchmark, never a test.
 //
-//   lisn_perf [--quick] [--json FILE] [--bench PATH-TO-lisn_bench]
+//   lisn_perf [--quick] [--json FILE] [--bench PATH-TO-lisn_bench] (--help)
 #include <lisn/core/planner.hpp>
 #include <lisn/core/random.hpp>
 #include <lisn/core/sfm_controller.hpp>
 #include <lisn/modulation/rules.hpp>
+#include <lisn/nav/navigator.hpp>
+#include <lisn/nav/social_force_loop.hpp>
 #include <lisn/sim/camera.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
@@ -22,6 +24,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -75,87 +78,108 @@ std::vector<PedestrianSpec> crowd(int n, double x0, double x1, double y0, double
   return out;
 }
 
+const char* kHelp = R"(lisn_perf — the performance figures of docs/performance.md
+
+usage: lisn_perf [--quick] [--json FILE] [--bench PATH]
+
+  --quick        fewer repetitions, no full sweep (about a minute)
+  --json FILE    also write the figures as JSON to FILE
+  --bench PATH   the lisn_bench to time the full sweep with (default: the one beside lisn_perf)
+  --help         this text
+
+Runs from any folder; the tasks are found as lisn_bench finds them (docs/tasks.md).
+)";
+
+// The lisn_bench installed or built beside this program.
+std::string benchBesideMe() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("lisn_bench") : (self.parent_path() / "lisn_bench").string();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   bool quick = false;
-  std::string json_file, bench = "build/release/tools/lisn_bench";
+  std::string json_file, bench = benchBesideMe();
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::fputs(kHelp, stdout);
+      return 0;
+    }
     if (a == "--quick") quick = true;
     else if (a == "--json" && i + 1 < argc) json_file = argv[++i];
     else if (a == "--bench" && i + 1 < argc) bench = argv[++i];
     else {
-      std::fprintf(stderr, "usage: lisn_perf [--quick] [--json FILE] [--bench PATH]\n");
+      std::fprintf(stderr, "lisn_perf: unknown or incomplete argument '%s' (see --help)\n", a.c_str());
       return 2;
     }
   }
   Json out;
   out["machine"] = machine();
 
-  // 1. The fast-loop step on the hospital map: 720-beam scan, 10 social entities, 20 people.
+  // 1. The navigator's tick on the hospital map: 720-beam scan, 10 social entities, 20 people,
+  // the SFM fast loop to a goal across the map. Ticks that replanned are counted apart.
   const Task hospital = findTask("follow_doctor");
   const auto people = crowd(20, -11.5, -5.0, -5.5, 5.5);
   World world(hospital.scene, {Vec2(-8, 0), 0.0}, people, WorldConfig{}, 1);
   StaticGeometry geometry;
   for (const Wall& w : hospital.scene.walls) geometry.segments.emplace_back(w.a, w.b);
   for (const SceneObject& o : hospital.scene.objects) geometry.polygons.push_back(o.polygon);
-  LayeredCostmap costmap(GridGeometry::covering(hospital.scene.bounds_min, hospital.scene.bounds_max, 0.1), geometry);
-  for (int k = 1; k <= 10; ++k) costmap.social().setEntity({.id = k, .position = world.pedestrians()[static_cast<std::size_t>(k - 1)].position});
-  GlobalPlanner planner;
-  SfmController controller;
-  controller.reserve(32, 1024);
+  const GridGeometry grid = GridGeometry::covering(hospital.scene.bounds_min, hospital.scene.bounds_max, 0.1);
+  Navigator nav(grid, geometry, std::make_unique<SocialForceLoop>(), {.reserve_people = 32, .reserve_scan_points = 1024});
+  nav.setGoal({Vec2(-15, -5), std::nullopt});
   LidarScan scan;
   std::vector<TrackedPerson> tracked;
-  Figure step, s_scan, s_social, s_update, s_control, replan;
-  const Vec2 goal(-15, -5);
+  std::vector<TrackedObject> tracks;
+  auto perceiveAll = [&] {
+    tracked.clear();
+    tracks.clear();
+    for (const PedestrianState& p : world.pedestrians()) {
+      tracked.push_back({p.id, p.position, p.velocity});
+      tracks.push_back({p.id, p.position});
+    }
+  };
+  {
+    ModulationReply entities;  // social entities on the first ten walkers
+    for (std::size_t k = 0; k < 10; ++k) entities.modulation.entities.push_back({.target_id = world.pedestrians()[k].id, .label = "person"});
+    perceiveAll();
+    nav.apply(entities, {.robot = world.robot(), .tracks = tracks});
+  }
+  Figure step, step_replan, s_scan, replan;
   const int steps = quick ? 300 : 1500;
   for (int i = 0; i < steps; ++i) {
     for (int k = 0; k < 5; ++k) world.step();  // 10 Hz
     world.scan(scan);
-    const RobotState robot = world.robot();
+    perceiveAll();
+    const ScanInput scan_in{scan.origin.position, scan.points, 30.0, scan.time_s};
     const auto t0 = WallClock::now();
-    costmap.updateScan(scan.origin.position, scan.points, 30.0);
+    nav.addScan(scan_in);
     const auto t1 = WallClock::now();
-    for (int k = 1; k <= 10; ++k) costmap.social().moveEntity(k, world.pedestrians()[static_cast<std::size_t>(k - 1)].position);
+    const NavCommand cmd = nav.tick({.time_s = world.time(), .robot = world.robot(), .scan = scan_in, .people = tracked, .tracks = tracks});
     const auto t2 = WallClock::now();
-    costmap.update();
-    const auto t3 = WallClock::now();
-    planner.update(costmap, world.time(), robot.pose.position, goal);
-    tracked.clear();
-    for (const PedestrianState& p : world.pedestrians()) tracked.push_back({p.id, p.position, p.velocity});
-    ControllerInput in;
-    in.robot = robot;
-    in.path = planner.result().path;
-    in.people = tracked;
-    in.obstacle_points = scan.points;
-    in.time_s = world.time();
-    const auto t4 = WallClock::now();
-    const ControllerCommand cmd = controller.computeCommand(in);
-    const auto t5 = WallClock::now();
     world.setCommand(cmd.linear, cmd.angular);
-    s_scan.add(us(t1 - t0)), s_social.add(us(t2 - t1)), s_update.add(us(t3 - t2)), s_control.add(us(t5 - t4));
-    step.add(us(t1 - t0) + us(t2 - t1) + us(t3 - t2) + us(t5 - t4));
+    s_scan.add(us(t1 - t0));
+    (cmd.replanned ? step_replan : step).add(us(t2 - t0));
   }
   // 2. A* on the full hospital map, corner to corner.
   AStarPlanner astar;
   PlanResult plan;
   for (int i = 0; i < (quick ? 10 : 40); ++i) {
     const auto t0 = WallClock::now();
-    astar.plan(costmap, Vec2(-15, 11), Vec2(3.5, -5), plan);
+    astar.plan(nav.costmap(), Vec2(-15, 11), Vec2(3.5, -5), plan);
     replan.add(us(WallClock::now() - t0) / 1000.0);
   }
   out["fast_loop_us"] = step.json();
-  out["fast_loop_stages_us"] = {{"obstacle_layer_scan", s_scan.json()}, {"social_entities", s_social.json()},
-                                {"master_update", s_update.json()}, {"sfm_controller", s_control.json()}};
+  out["fast_loop_replanning_us"] = step_replan.json();
+  out["fast_loop_stages_us"] = {{"obstacle_layer_scan", s_scan.json()}};
   out["replan_ms"] = replan.json();
   std::printf("machine: %s\n\n%-44s %10s %10s\n", out["machine"].get<std::string>().c_str(), "figure", "median", "p99");
   auto row = [](const char* name, Figure& f, const char* unit) { std::printf("%-44s %8.1f %s %8.1f %s\n", name, f.q(0.5), unit, f.q(0.99), unit); };
-  row("fast-loop step (without replans)", step, "us");
-  row("  obstacle layer: 720-beam scan", s_scan, "us");
-  row("  social layer: move 10 entities", s_social, "us");
-  row("  master update", s_update, "us");
-  row("  SFM controller (20 people, 720 points)", s_control, "us");
+  row("navigator tick (ticks without a replan)", step, "us");
+  row("navigator tick (ticks that replanned)", step_replan, "us");
+  row("  of which obstacle layer: 720-beam scan", s_scan, "us");
   row("A* replan, hospital corner to corner", replan, "ms");
 
   // 3. Real-time factor per task: every scenario (repeat 0), the modulator with rules, one

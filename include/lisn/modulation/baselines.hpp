@@ -2,7 +2,7 @@
 #pragma once
 /// \file
 /// Rule-based deciders for the two baselines of the paper, honest stand-ins for what their
-/// VLM is asked (LISN-FACTS §5, docs/benchmark.md):
+/// VLM is asked (docs/reference.md §5, docs/benchmark.md):
 ///   VLM-Nav (Goetting et al.): pick one of the numbered candidate rays drawn on the view —
 ///     here the ray nearest to the bearing of the instructed target as visible at request
 ///     time (or of the given goal); "0 = turn around" when nothing is visible. The choice is

@@ -13,7 +13,7 @@
 ///   point_goal{target}                           the visible target → the navigation goal
 ///   set_follow_target{target, d_min?, d_max?}    a visible person → the follow target and band
 ///   mark_region{target, mode, cost?}             visible regions → avoid or prefer
-/// Accepted variants (LISN-FACTS §4): `param` for `param_name`; arguments as a JSON string or
+/// Accepted variants (docs/reference.md §4): `param` for `param_name`; arguments as a JSON string or
 /// object (or a string holding a JSON object); cost attributes keyed by part of a name;
 /// `segment_social_entities_from_name` (the reference's name); the `multi_tool_use.parallel`
 /// wrapper of several calls.
@@ -31,7 +31,7 @@ struct ToolCall {
   std::string arguments;  ///< JSON text: an object, or a string holding one
 };
 
-/// The safety envelope every tool call is held to (LISN-FACTS §2–§4).
+/// The safety envelope every tool call is held to (docs/reference.md §2–§4).
 struct SafetyEnvelope {
   double max_weight_step = 5.0;   ///< sfm_*_weight may change by at most this per update
   double hw_max_linear = 2.0;     ///< the robot's |v| limit, m/s: max_lin_vel is capped to it

@@ -7,12 +7,10 @@
 ///   recording 10 Hz · modulator every 10 s, its reply applied at request time + latency.
 /// Same task, scenario, repeat and seed ⇒ byte-identical record and metrics.
 
-#include "lisn/core/controller_params.hpp"
-#include "lisn/core/costmap.hpp"
 #include "lisn/core/metrics.hpp"
-#include "lisn/core/planner.hpp"
 #include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
+#include "lisn/nav/navigator.hpp"
 #include "lisn/sim/camera.hpp"
 #include "lisn/sim/perception.hpp"
 #include "lisn/sim/scene.hpp"
@@ -37,26 +35,22 @@ enum class Clock : std::uint8_t {
   kRealtime,  ///< the sim runs at wall speed; a reply is applied when it arrives
 };
 
-/// Which fast loop drives the robot.
-enum class FastLoop : std::uint8_t {
-  kSocialForce,     ///< costmap → A* → SFM controller (the modulator, and the plain-SFM ablation)
-  kWaypointTracker, ///< VLM-Nav: the slow loop's waypoint, reached by a simple tracker
-  kCandidateScorer, ///< VLM-Social-Nav: 14 candidate (v, ω) scored at 10 Hz with the slow loop's hint
-};
-
 struct EpisodeConfig {
   WorldConfig world{};
-  FastLoop fast_loop = FastLoop::kSocialForce;
+  /// The method, by its name in MethodRegistry::global(): its fast loop, when its slow loop is
+  /// asked, whether the view shows VLM-Nav's numbered rays. runEpisode throws
+  /// std::invalid_argument for an unknown name.
+  std::string method = "modulator";
   Clock clock = Clock::kLockstep;
   double control_period_s = 0.1;      ///< fast loop
   double lidar_period_s = 0.1;
   double record_period_s = 0.1;
   double modulation_period_s = 10.0;  ///< the slow loop; first request at t = 0
   LatencyModel latency{};
-  ControllerParams controller{};
-  PlannerParams planner{};
+  /// The navigator's controller, planner and costmap settings; its robot radius and buffer
+  /// sizes come from `world`.
+  NavigatorConfig navigator{};
   double costmap_resolution_m = 0.1;
-  InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
   double people_tracking_range_m = 10.0;  ///< people farther away, or behind walls, are not tracked
   int end_after_collisions = 3;           ///< Arena ends an episode after 3
   /// Navigate to the scenario's goal until a modulation sets one. Unset: when the task says the
@@ -81,16 +75,6 @@ struct EpisodeConfig {
 struct RequestView {
   double t = 0.0;
   std::vector<std::uint8_t> jpeg;
-};
-
-/// A modulation as it happened.
-struct ModulationEvent {
-  double requested_at_s = 0.0;
-  double applied_at_s = 0.0;
-  std::string summary;             ///< what was applied
-  std::vector<std::string> notes;  ///< rejected parts and messages
-  std::string text;                ///< the modulator's words
-  std::vector<ToolCallRecord> calls;  ///< the tool calls behind it
 };
 
 /// The planned path at a replan.

@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: Apache-2.0
+#pragma once
+/// \file
+/// The fast–slow system a robot runs: the Navigator owns the layered costmap, the global
+/// planner, the SFM controller, the goal, the follow target and the modulations waiting to
+/// apply, and turns each control tick's input into (v, ω) through its method's fast loop.
+///
+///   Navigator nav(grid, static_map, std::make_unique<SocialForceLoop>());
+///   nav.schedule(modulator_reply, reply_time);       // the slow loop's answer, when it lands
+///   NavCommand cmd = nav.tick(input);                // at control rate: pose, scan, people, t
+///
+/// A modulation is applied by the first tick at or after its time, in the order scheduled,
+/// under the same validation and safety envelope as always: parameters by name and range
+/// (ParamError), entity and band costs by range, marks only on tracked ids; what is refused
+/// becomes a note of the ModulationEvent, never an exception. tick() allocates nothing in
+/// steady state (tests/test_allocation.cpp).
+
+#include "lisn/core/costmap.hpp"
+#include "lisn/core/planner.hpp"
+#include "lisn/core/sfm_controller.hpp"
+#include "lisn/modulation/modulator.hpp"
+#include "lisn/nav/fast_loop.hpp"
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lisn {
+
+struct NavigatorConfig {
+  ControllerParams controller{};
+  PlannerParams planner{};
+  double plan_goal_tolerance_m = 0.25;  ///< the goal moves farther than this: replan
+  InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
+  double robot_radius_m = 0.267;
+  /// Buffer sizes reserved up front, so that the first ticks do not grow them.
+  std::size_t reserve_people = 16;
+  std::size_t reserve_scan_points = 720;
+};
+
+/// A modulation as it happened.
+struct ModulationEvent {
+  double requested_at_s = 0.0;
+  double applied_at_s = 0.0;
+  std::string summary;             ///< what was applied ("sfm_people_weight=2 follow:doctor#3 …")
+  std::vector<std::string> notes;  ///< rejected parts and messages
+  std::string text;                ///< the modulator's words
+  std::vector<ToolCallRecord> calls;  ///< the tool calls behind it
+};
+
+class Navigator {
+ public:
+  /// Throws std::invalid_argument for a bad grid or inflation (LayeredCostmap's checks) or a
+  /// null fast loop.
+  Navigator(const GridGeometry& grid, const StaticGeometry& static_map, std::unique_ptr<FastLoop> loop,
+            NavigatorConfig config = {});
+
+  /// Sends the robot to `goal` (replacing any goal; a follow target still takes precedence).
+  void setGoal(const NavGoal& goal) { goal_ = goal; }
+  void clearGoal() { goal_.reset(); }
+  [[nodiscard]] const std::optional<NavGoal>& goal() const { return goal_; }
+  [[nodiscard]] const std::optional<FollowTarget>& followTarget() const { return follow_; }
+
+  /// Queues a slow-loop reply, to be applied by the first tick at or after `apply_at_s`.
+  void schedule(ModulationReply reply, double apply_at_s) { pending_.emplace_back(apply_at_s, std::move(reply)); }
+  /// Replies queued and not applied yet.
+  [[nodiscard]] std::size_t pendingModulations() const { return pending_.size(); }
+  /// Applies a modulation now, as of `in` (the robot's pose, its scan and the tracked ids);
+  /// returns what happened (also appended to events()).
+  const ModulationEvent& apply(const ModulationReply& reply, const NavInput& in);
+
+  /// Marks a scan in the costmap once (by its stamp). tick() does this for its input's scan;
+  /// call it for scans that arrive between ticks, when the costmap must see every one.
+  void addScan(const ScanInput& scan);
+
+  /// One control tick: the due modulations, the costmap, the fast loop's command.
+  NavCommand tick(const NavInput& in);
+
+  /// Every modulation applied so far, in order.
+  [[nodiscard]] const std::vector<ModulationEvent>& events() const { return events_; }
+  std::vector<ModulationEvent> takeEvents() { return std::exchange(events_, {}); }
+
+  [[nodiscard]] const LayeredCostmap& costmap() const { return costmap_; }
+  [[nodiscard]] const PlanResult& plan() const { return planner_.result(); }
+  [[nodiscard]] const SfmController& controller() const { return controller_; }
+  [[nodiscard]] const ControllerParams& params() const { return controller_.params(); }
+  [[nodiscard]] const NavigatorConfig& config() const { return config_; }
+
+ private:
+  [[nodiscard]] std::optional<Vec2> trackedPosition(const NavInput& in, int id) const;
+  [[nodiscard]] TickGoal tickGoal(const NavInput& in) const;
+  void markTracked(int id);
+
+  NavigatorConfig config_;
+  LayeredCostmap costmap_;
+  GlobalPlanner planner_;
+  SfmController controller_;
+  std::unique_ptr<FastLoop> loop_;
+
+  std::optional<NavGoal> goal_;
+  std::optional<FollowTarget> follow_;
+  std::optional<VelocityHint> hint_;
+  std::vector<int> entity_targets_;        ///< ids whose social entities move with a track
+  std::vector<std::string> region_labels_; ///< region mark id − 1 → label: a label is marked once
+  std::optional<double> last_scan_stamp_;
+  std::deque<std::pair<double, ModulationReply>> pending_;  ///< (apply at, reply), in order scheduled
+  std::vector<ModulationEvent> events_;
+};
+
+}  // namespace lisn

@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: Apache-2.0
+# lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. One client
+# of the library: it drives the same navigator a robot would. Box2D and nlohmann-json stay
+# private: no public header includes them.
+add_library(lisn_sim STATIC src/world.cpp src/task_loader.cpp src/episode.cpp src/image.cpp src/camera.cpp
+            src/perception.cpp)
+add_library(lisn::sim ALIAS lisn_sim)
+set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
+target_include_directories(lisn_sim PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(lisn_sim PUBLIC lisn_nav PRIVATE box2d::box2d nlohmann_json::nlohmann_json PkgConfig::STB
+                      $<BUILD_INTERFACE:lisn_warnings>)
+target_compile_definitions(lisn_sim PRIVATE
+  LISN_SOURCE_TASKS_DIR="${PROJECT_SOURCE_DIR}/tasks"
+  LISN_INSTALL_TASKS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lisn/tasks")

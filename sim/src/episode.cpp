@@ -1,0 +1,430 @@
+// SPDX-License-Identifier: Apache-2.0
+// The episode runner. Everything that decides a result happens on the simulated clock, in a
+// fixed order per tick; wall-clock figures are measured on the side (EpisodeTiming) and never
+// written into the deterministic output.
+#include "lisn/sim/episode.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#include "lisn/core/random.hpp"
+#include "lisn/nav/methods.hpp"
+#include "lisn/sim/image.hpp"
+#include "scene_geometry.hpp"
+
+namespace lisn::sim {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// A point uniform in the disc of radius r around c, kept clear of static geometry by
+// `clearance`; after 20 failed draws, c itself.
+Vec2 jitter(Rng& rng, const Scene& scene, const Vec2& c, double r, double clearance) {
+  if (r <= 0.0) return c;
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    const double radius = r * std::sqrt(rng.uniform());
+    const double angle = rng.uniform(0.0, kTwoPi);
+    const Vec2 p = c + radius * unitFromAngle(angle);
+    if (staticClearance(scene, p) > clearance) return p;
+  }
+  return c;
+}
+
+bool goalReached(const SuccessSpec::Goal& goal, const std::vector<const NamedRegion*>& regions, const Vec2& p) {
+  if (goal.point && (p - *goal.point).norm() <= goal.radius) return true;
+  for (const NamedRegion* r : regions)
+    if (containsPoint(r->polygon, p)) return true;
+  return false;
+}
+
+Json vec(const Vec2& v) { return Json::array({v.x(), v.y()}); }
+
+Json optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+
+// The last lockstep frame of this thread's last episode, kept for its next: a fresh 2.4 MB
+// frame costs some 600 page faults, which on a VM took longer than the render itself. Every
+// render writes every pixel of the buffers it keeps, so what they held decides nothing.
+thread_local CameraFrame thread_spare_frame;
+
+}  // namespace
+
+std::uint64_t episodeSeed(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed) {
+  return deriveSeed({seed, hashString(task.name), static_cast<std::uint64_t>(scenario_index),
+                     static_cast<std::uint64_t>(repeat)});
+}
+
+InitialConditions randomizeInitialConditions(const Task& task, const Scenario& scenario, std::uint64_t episode_seed,
+                                             double robot_radius) {
+  // A stream of its own, so that adding draws elsewhere never shifts the initial conditions.
+  Rng rng(deriveSeed({episode_seed, 0x1417}));
+  const Randomization& rz = task.randomization;
+  InitialConditions ic;
+  ic.robot_start.position = jitter(rng, task.scene, scenario.robot_start.position, rz.start_xy_m, robot_radius + 0.05);
+  ic.robot_start.yaw = wrapAngle(scenario.robot_start.yaw + rng.uniform(-rz.start_yaw_rad, rz.start_yaw_rad));
+  for (const PedestrianSpec& spec : scenario.pedestrians) {
+    PedestrianSpec p = spec;
+    p.speed = spec.speed * (1.0 + rng.uniform(-rz.pedestrian_speed_frac, rz.pedestrian_speed_frac));
+    p.start = jitter(rng, task.scene, spec.start, rz.pedestrian_start_offset_m, spec.radius + 0.05);
+    ic.pedestrians.push_back(std::move(p));
+  }
+  return ic;
+}
+
+namespace {
+
+// What the slow loop sees: the camera view, the perception stand-ins on it and, for VLM-Nav,
+// the numbered rays. Each request's perception tools are shared with the modulator's copy of
+// the request: on the realtime clock a model on a worker thread may still call them after
+// newer requests were made. On the lockstep clock the reply is in (wait() synchronises with
+// the worker) before the next request, so the next render reuses the last frame's buffers.
+class SlowLoopEyes {
+ public:
+  SlowLoopEyes(const Task& task, const EpisodeConfig& config, std::uint64_t episode_seed)
+      : config_(config), renderer_(config.renderer),
+        perception_(task.scene, config.perception_noise, deriveSeed({episode_seed, 0x9e5c})),
+        spare_frame_(std::exchange(thread_spare_frame, CameraFrame{})) {
+    if (!renderer_) {
+      own_renderer_ = std::make_unique<Renderer>(task.scene);
+      renderer_ = own_renderer_.get();
+    }
+  }
+  ~SlowLoopEyes() {
+    reclaimFrame();
+    if (!spare_frame_.depth.empty()) thread_spare_frame = std::move(spare_frame_);  // for this thread's next episode
+  }
+  SlowLoopEyes(const SlowLoopEyes&) = delete;
+  SlowLoopEyes& operator=(const SlowLoopEyes&) = delete;
+
+  // Renders the view at `t` into `obs` (and keeps it in `views` when asked).
+  void look(const World& world, bool numbered_candidates, double t, Observation& obs, std::vector<RequestView>& views) {
+    reclaimFrame();
+    CameraFrame frame = std::move(spare_frame_);
+    // Only a view sent or kept needs colour; perception reads depth and instances.
+    const bool view_wanted = config_.encode_view || config_.keep_views;
+    renderer_->renderCamera(world, config_.camera, frame, view_wanted ? Renderer::Fill::kAll : Renderer::Fill::kDepthAndInstance);
+    if (numbered_candidates) obs.candidates = navigableCandidates(frame, config_.vlm_nav_candidates);
+    if (view_wanted) {
+      auto view = std::make_shared<ViewImage>();
+      view->width = frame.spec.width;
+      view->height = frame.spec.height;
+      view->jpeg = encodeJpeg(obs.candidates.empty() ? frame.image : drawCandidateMarkers(frame, obs.candidates),
+                              config_.view_jpeg_quality);
+      if (config_.keep_views) views.push_back({t, view->jpeg});
+      obs.view = std::move(view);
+    }
+    last_tools_ = std::make_shared<SnapshotPerceptionTools>(perception_, std::move(frame), world.pedestrians(), world.dynamicObjects());
+    obs.perception = last_tools_.get();
+    obs.perception_owner = last_tools_;
+  }
+
+ private:
+  void reclaimFrame() {
+    if (config_.clock == Clock::kLockstep && last_tools_ && last_tools_.use_count() == 1) spare_frame_ = last_tools_->releaseFrame();
+    last_tools_.reset();
+  }
+
+  const EpisodeConfig& config_;
+  std::unique_ptr<Renderer> own_renderer_;
+  const Renderer* renderer_;
+  Perception perception_;
+  std::shared_ptr<SnapshotPerceptionTools> last_tools_;
+  CameraFrame spare_frame_;
+};
+
+// However the episode ends, a request still out on the realtime clock is waited for before the
+// perception it reads goes (and its reply never reaches a later episode).
+struct DrainOnExit {
+  Modulator* modulator;
+  ~DrainOnExit() {
+    try {
+      while (modulator && modulator->wait()) {
+      }
+    } catch (...) {  // nothing to report to: the episode is over
+    }
+  }
+};
+
+// Fills `tracks` with every person and object by id (what marks attach to) and `people` with
+// those the robot perceives: within range and in line of sight.
+void perceive(const World& world, const Vec2& at, double range, std::vector<TrackedObject>& tracks,
+              std::vector<TrackedPerson>& people) {
+  tracks.clear();
+  people.clear();
+  for (const PedestrianState& p : world.pedestrians()) {
+    tracks.push_back({p.id, p.position});
+    if ((p.position - at).norm() <= range && world.lineOfSight(at, p.position)) people.push_back({p.id, p.position, p.velocity});
+  }
+  for (const DynamicObjectState& o : world.dynamicObjects()) tracks.push_back({o.id, o.pose.position});
+}
+
+void recordSample(EpisodeRecord& rec, const World& world, double t, const RobotState& robot) {
+  rec.t.push_back(t);
+  rec.robot.push_back(robot.pose);
+  rec.linear_velocity.push_back(robot.linear_velocity);
+  for (std::size_t i = 0; i < world.pedestrians().size(); ++i) rec.people[i].positions.push_back(world.pedestrians()[i].position);
+}
+
+void finishTiming(EpisodeTiming& timing, std::vector<double>& step_us) {
+  timing.control_steps = step_us.size();
+  if (step_us.empty()) return;
+  double sum = 0.0;
+  for (double us : step_us) sum += us;
+  timing.control_step_mean_us = sum / static_cast<double>(step_us.size());
+  std::sort(step_us.begin(), step_us.end());
+  timing.control_step_p99_us = step_us[static_cast<std::size_t>(0.99 * static_cast<double>(step_us.size() - 1))];
+}
+
+}  // namespace
+
+EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed,
+                         Modulator* modulator, const EpisodeConfig& config) {
+  if (scenario_index >= task.scenarios.size())
+    throw std::out_of_range("task '" + task.name + "' has " + std::to_string(task.scenarios.size()) +
+                            " scenarios; scenario " + std::to_string(scenario_index + 1) + " does not exist");
+  if (config.renderer && &config.renderer->scene() != &task.scene)
+    throw std::invalid_argument("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
+  const Method& method = MethodRegistry::global().at(config.method);
+  const auto wall_start = std::chrono::steady_clock::now();
+  const Scenario& scenario = task.scenarios[scenario_index];
+  const Scene& scene = task.scene;
+
+  EpisodeResult result;
+  result.task = task.name;
+  result.scenario_name = scenario.name;
+  result.scenario = static_cast<int>(scenario_index + 1);
+  result.repeat = repeat;
+  result.seed = seed;
+  result.episode_seed = episodeSeed(task, scenario_index, repeat, seed);
+  result.modulator = modulator ? modulator->name() : "none";
+
+  const InitialConditions ic = randomizeInitialConditions(task, scenario, result.episode_seed, config.world.robot.radius);
+  result.robot_start = ic.robot_start;
+  World world(scene, ic.robot_start, ic.pedestrians, config.world, deriveSeed({result.episode_seed, 0x3011d}));
+
+  // The navigator, on the scene's walls and objects as its static map.
+  StaticGeometry geometry;
+  for (const Wall& w : scene.walls) geometry.segments.emplace_back(w.a, w.b);
+  for (const SceneObject& o : scene.objects) geometry.polygons.push_back(o.polygon);
+  NavigatorConfig nav_config = config.navigator;
+  nav_config.robot_radius_m = config.world.robot.radius;
+  nav_config.reserve_people = world.pedestrians().size() + 4;
+  nav_config.reserve_scan_points = static_cast<std::size_t>(config.world.lidar.beams);
+  Navigator nav(GridGeometry::covering(scene.bounds_min, scene.bounds_max, config.costmap_resolution_m), geometry,
+                method.make_fast_loop(), nav_config);
+  if (config.use_scenario_goal.value_or(task.goal_given || modulator == nullptr) && scenario.goal)
+    nav.setGoal({scenario.goal->position, scenario.goal->yaw});
+
+  std::optional<SlowLoopEyes> eyes;  // built only when there is a slow loop
+  if (modulator) eyes.emplace(task, config, result.episode_seed);
+  DrainOnExit drain_on_exit{config.clock == Clock::kRealtime ? modulator : nullptr};
+
+  // Task goal test (for ending the episode when it is reached, as Arena does).
+  std::vector<const NamedRegion*> goal_regions;
+  if (task.success.goal && task.success.goal->region)
+    for (const NamedRegion& r : scene.regions)
+      if (r.label == *task.success.goal->region || r.category == *task.success.goal->region) goal_regions.push_back(&r);
+
+  const double physics_dt = config.world.physics_dt_s;
+  // Integer tick counts (never accumulated floating time) decide when each loop runs.
+  auto every = [&](double period) { return std::max<long>(1, std::lround(period / physics_dt)); };
+  const long control_every = every(config.control_period_s);
+  const long lidar_every = every(config.lidar_period_s);
+  const long record_every = every(config.record_period_s);
+  const long modulation_every = every(config.modulation_period_s);
+  const long max_steps = std::lround(config.max_time_s.value_or(task.success.timeout_s) / physics_dt);
+
+  LidarScan scan;
+  std::vector<TrackedPerson> tracked;
+  std::vector<TrackedObject> tracks;
+  std::vector<double> step_us;
+  bool realtime_outstanding = false;  // realtime clock: a request is out
+  bool arrived = false;               // the fast loop reached its goal since the last request
+  for (const PedestrianState& p : world.pedestrians()) {
+    result.record.people.push_back({p.id, p.spec->name, p.spec->type, p.spec->radius, {}});
+    result.pedestrian_names.push_back(p.spec->name);
+    result.pedestrian_types.push_back(p.spec->type);
+  }
+  result.record.robot_radius = config.world.robot.radius;
+  result.end_reason = "timeout";
+  auto schedule = [&](ModulationReply reply, double at) {
+    if (reply.measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply.measured_latency_s);
+    nav.schedule(std::move(reply), at);
+  };
+
+  for (long step = 0;; ++step) {
+    const double t = static_cast<double>(step) * physics_dt;
+    const RobotState robot = world.robot();
+
+    // When the slow loop is asked: always at t = 0; then as the method says, the triggered
+    // ones only with no reply outstanding.
+    bool ask = false;
+    if (modulator) {
+      const bool idle = nav.pendingModulations() == 0;
+      switch (method.trigger) {
+        case SlowLoopTrigger::kPeriodic: ask = step % modulation_every == 0; break;  // a newer request supersedes
+        case SlowLoopTrigger::kOnArrival: ask = step == 0 || (arrived && idle && step % control_every == 0); break;
+        case SlowLoopTrigger::kWhilePeopleInView:
+          ask = step == 0 || (idle && step % (3 * control_every) == 0 && !tracked.empty());
+          break;
+      }
+    }
+    if (ask) {
+      arrived = false;
+      Observation obs;
+      if (task.goal_given && scenario.goal) obs.given_goal = scenario.goal->position;
+      obs.time_s = t;
+      obs.instruction = task.instruction;
+      obs.robot = robot;
+      obs.params = &nav.params();
+      eyes->look(world, method.numbered_candidates, t, obs, result.views);
+      modulator->request(obs);
+      // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
+      // the request runs on while the sim goes on at wall speed (polled below).
+      if (config.clock == Clock::kRealtime) {
+        realtime_outstanding = true;
+      } else if (auto reply = modulator->wait()) {
+        const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
+                                                                                           : config.latency.seconds;
+        const double at = reply->requested_at_s + latency;
+        schedule(std::move(*reply), at);
+      }
+    }
+
+    if (step % lidar_every == 0) {
+      world.scan(scan);
+      nav.addScan({scan.origin.position, scan.points, config.world.lidar.range_m, scan.time_s});
+    }
+
+    if (step % control_every == 0) {
+      if (config.clock == Clock::kRealtime && realtime_outstanding) {
+        if (auto reply = modulator->poll()) {  // it lands when it lands
+          realtime_outstanding = false;
+          schedule(std::move(*reply), t);
+        }
+      }
+      const auto step_start = std::chrono::steady_clock::now();
+      perceive(world, robot.pose.position, config.people_tracking_range_m, tracks, tracked);
+      const NavCommand cmd = nav.tick({.time_s = t, .robot = robot,
+                                       .scan = {scan.origin.position, scan.points, config.world.lidar.range_m, scan.time_s},
+                                       .people = tracked, .tracks = tracks});
+      if (cmd.replanned) result.paths.push_back({t, toString(nav.plan().status), nav.plan().path});
+      arrived = arrived || cmd.arrived;
+      world.setCommand(cmd.linear, cmd.angular);
+      step_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - step_start).count());
+    }
+
+    if (step % record_every == 0) {
+      recordSample(result.record, world, t, robot);
+      if (task.success.goal && goalReached(*task.success.goal, goal_regions, robot.pose.position)) {
+        result.end_reason = "goal_reached";
+        break;
+      }
+      if (static_cast<int>(world.collisions().size()) >= config.end_after_collisions) {
+        result.end_reason = "collisions";
+        break;
+      }
+    }
+    if (step >= max_steps) break;
+    world.step();
+    if (config.clock == Clock::kRealtime) {  // pace the sim to the wall clock
+      const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                        std::chrono::duration<double>(static_cast<double>(step + 1) * physics_dt));
+      std::this_thread::sleep_until(due);
+    }
+  }
+
+  result.modulations = nav.takeEvents();
+  result.sim_time_s = result.record.t.empty() ? 0.0 : result.record.t.back();
+  result.record.collisions.assign(world.collisions().begin(), world.collisions().end());
+  result.metrics = evaluateEpisode(result.record, scene.regions, task.scoring, task.success);
+  result.timing.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  finishTiming(result.timing, step_us);
+  return result;
+}
+
+std::string metricsJson(const EpisodeMetrics& m) {
+  Json j;
+  j["success"] = m.success;
+  j["failure"] = m.failure;
+  j["collisions"] = m.collisions;
+  j["path_smoothness"] = m.path_smoothness;
+  j["subject_score"] = optional(m.subject_score);
+  j["region_score"] = optional(m.region_score);
+  j["time_to_goal_s"] = optional(m.time_to_goal_s);
+  j["path_length_m"] = m.path_length_m;
+  j["min_person_distance_m"] = optional(m.min_person_distance_m);
+  j["avg_person_distance_m"] = optional(m.avg_person_distance_m);
+  j["intimate_pct"] = optional(m.intimate_pct);
+  j["personal_pct"] = optional(m.personal_pct);
+  j["social_pct"] = optional(m.social_pct);
+  j["time_not_moving_s"] = m.time_not_moving_s;
+  j["avg_speed_mps"] = m.avg_speed;
+  j["avg_abs_acceleration_mps2"] = m.avg_abs_acceleration;
+  j["avg_abs_jerk_mps3"] = m.avg_abs_jerk;
+  j["duration_s"] = m.duration_s;
+  Json v = Json::array();
+  for (const RegionViolation& r : m.violations)
+    v.push_back({{"region", r.region}, {"start_s", r.start_s}, {"duration_s", r.duration_s}, {"severity", r.severity}});
+  j["violations"] = v;
+  return j.dump();
+}
+
+std::string episodeJson(const EpisodeResult& r) {
+  Json j;
+  j["task"] = r.task;
+  j["scenario"] = r.scenario;
+  j["scenario_name"] = r.scenario_name;
+  j["repeat"] = r.repeat;
+  j["seed"] = r.seed;
+  j["episode_seed"] = r.episode_seed;
+  j["modulator"] = r.modulator;
+  j["robot_start"] = {r.robot_start.position.x(), r.robot_start.position.y(), r.robot_start.yaw};
+  j["end_reason"] = r.end_reason;
+  j["sim_time_s"] = r.sim_time_s;
+  j["metrics"] = Json::parse(metricsJson(r.metrics));
+  Json samples = Json::array();
+  for (std::size_t i = 0; i < r.record.t.size(); ++i) {
+    Json people = Json::array();
+    for (const PersonTrack& p : r.record.people) people.push_back(vec(p.positions[i]));
+    samples.push_back({{"t", r.record.t[i]},
+                       {"robot", {r.record.robot[i].position.x(), r.record.robot[i].position.y(), r.record.robot[i].yaw}},
+                       {"v", r.record.linear_velocity[i]},
+                       {"people", people}});
+  }
+  Json people = Json::array();
+  for (const PersonTrack& p : r.record.people)
+    people.push_back({{"id", p.id}, {"name", p.name}, {"type", p.type}, {"radius", p.radius}});
+  j["people"] = people;
+  j["samples"] = samples;
+  Json collisions = Json::array();
+  for (const CollisionEvent& c : r.record.collisions)
+    collisions.push_back({{"t", c.t}, {"kind", c.kind == CollisionEvent::Kind::kPerson ? "person" : "obstacle"},
+                          {"other_id", c.other_id}, {"other", c.other_name}});
+  j["collisions"] = collisions;
+  Json mods = Json::array();
+  for (const ModulationEvent& m : r.modulations) {
+    Json calls = Json::array();
+    for (const ToolCallRecord& c : m.calls)
+      calls.push_back({{"name", c.name}, {"arguments", c.arguments}, {"ok", c.ok}, {"result", c.result}});
+    mods.push_back({{"requested_at_s", m.requested_at_s}, {"applied_at_s", m.applied_at_s}, {"summary", m.summary},
+                    {"text", m.text}, {"notes", m.notes}, {"calls", calls}});
+  }
+  j["modulations"] = mods;
+  Json paths = Json::array();
+  for (const PathSnapshot& p : r.paths) {
+    Json pts = Json::array();
+    for (const Vec2& v : p.path) pts.push_back(vec(v));
+    paths.push_back({{"t", p.t}, {"status", p.status}, {"path", pts}});
+  }
+  j["paths"] = paths;
+  return j.dump();
+}
+
+}  // namespace lisn::sim
