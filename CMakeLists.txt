@@ -46,14 +46,15 @@ target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 # lisn::modulation — the slow loop: the Modulator interface, the tools and their dispatcher,
 # the rule-based and VLM modulators, record and replay. httplib and nlohmann-json stay private.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-add_library(lisn_modulation STATIC src/modulation/vocabulary.cpp src/modulation/tools.cpp src/modulation/rules.cpp
+add_library(lisn_modulation STATIC src/modulation/data_dir.cpp src/modulation/vocabulary.cpp src/modulation/tools.cpp src/modulation/rules.cpp
             src/modulation/baselines.cpp src/modulation/vlm.cpp)
 add_library(lisn::modulation ALIAS lisn_modulation)
 set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_modulation PUBLIC lisn_core PRIVATE nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
                       $<BUILD_INTERFACE:lisn_warnings>)
 target_link_libraries(lisn_modulation PUBLIC Threads::Threads)
-target_compile_definitions(lisn_modulation PRIVATE LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks")
+target_compile_definitions(lisn_modulation PRIVATE LISN_SOURCE_TASKS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tasks"
+                           LISN_INSTALL_TASKS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lisn/tasks")
 target_include_directories(lisn_modulation PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
@@ -86,8 +87,9 @@ if(LISN_INSTALL)
   install(TARGETS lisn_core lisn_modulation lisn_nav lisn_sim EXPORT lisnTargets)
   install(DIRECTORY tasks/ DESTINATION ${CMAKE_INSTALL_DATADIR}/lisn/tasks FILES_MATCHING PATTERN "*.json" PATTERN "*.md")
   install(EXPORT lisnTargets NAMESPACE lisn:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
+  set(LISN_TASKS_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/lisn/tasks)
   configure_package_config_file(cmake/lisnConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake
-    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn)
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lisn PATH_VARS LISN_TASKS_INSTALL_DIR)
   write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lisnConfigVersion.cmake
     COMPATIBILITY SameMinorVersion)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lisnConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/lisnConfigVersion.cmake

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: Apache-2.0
-// Writing your own slow loop: a Modulator that looks at the people in view (through the same
-// perception tools a VLM gets) and slows the robot down when someone is close, on top of the
-// task's given goal. It goes through the shared ToolDispatcher, so the safety envelope holds.
+// Writing your own slow loop, and benchmarking it: a Modulator that looks at the people in
+// view (through the same perception tools a VLM gets) and slows the robot down when someone
+// is close, on top of the task's given goal. It goes through the shared ToolDispatcher, so
+// the safety envelope holds. Registered as the method "cautious", it runs through
+// lisn_bench's own runner: every flag works for it (--out, --jobs, --shard, merge, --views).
 //
-//   custom_modulator [task] [scenario]        e.g. custom_modulator public_area 1
+//   custom_modulator --task public_area --method cautious --out runs
+//   custom_modulator --task all --method cautious --jobs 2 --shard 1/2 --out part1
 #include <lisn/modulation/tools.hpp>
-#include <lisn/sim/episode.hpp>
-#include <lisn/sim/task_loader.hpp>
+#include <lisn/nav/methods.hpp>
+#include <lisn/nav/social_force_loop.hpp>
+#include <lisn/sim/bench.hpp>
 
 #include <cstdio>
 #include <string>
@@ -37,21 +41,21 @@ class CautiousModulator final : public lisn::SyncModulator {
 };
 
 int main(int argc, char** argv) {
-  try {
-    const auto task = lisn::sim::findTask(argc > 1 ? argv[1] : "public_area");
-    const std::size_t scenario = argc > 2 ? std::stoul(argv[2]) - 1 : 0;
-    CautiousModulator modulator;
-    lisn::sim::EpisodeConfig config;
-    config.latency.seconds = 1.0;       // our modulator thinks fast
-    config.modulation_period_s = 2.0;   // and often
-    config.use_scenario_goal = true;    // it sets no goal of its own
-    const auto r = lisn::sim::runEpisode(task, scenario, 0, 0, &modulator, config);
-    for (const auto& e : r.modulations) std::printf("t=%5.1f s  %-40s %s\n", e.applied_at_s, e.summary.c_str(), e.text.c_str());
-    std::printf("%s: %s after %.1f s, %d collisions\n", task.name.c_str(), r.metrics.success ? "success" : "failure", r.sim_time_s,
-                r.metrics.collisions);
-    return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "custom_modulator: %s\n", e.what());
-    return 2;
+  lisn::MethodRegistry::global().add({
+      .name = "cautious",
+      .description = "slows down near people, on the task's given goal (examples/custom_modulator.cpp)",
+      .make_fast_loop = [] { return std::make_unique<lisn::SocialForceLoop>(); },
+      .make_modulator = [](const lisn::ModulatorBackend&) -> std::unique_ptr<lisn::Modulator> {
+        return std::make_unique<CautiousModulator>();  // offline on every backend
+      },
+      .trigger = lisn::SlowLoopTrigger::kPeriodic,
+      .default_latency_s = 1.0,    // our modulator thinks fast
+      .modulation_period_s = 2.0,  // and often
+      .handed_goal = true,         // it sets no goal of its own
+  });
+  if (argc == 1) {  // no flags: a first look at one task
+    const char* args[] = {argv[0], "--task", "public_area", "--method", "cautious", "--scenario", "1", "--repeats", "1"};
+    return lisn::sim::benchMain(static_cast<int>(std::size(args)), const_cast<char**>(args));
   }
+  return lisn::sim::benchMain(argc, argv);
 }

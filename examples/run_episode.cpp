@@ -12,6 +12,11 @@
 #include <string>
 
 int main(int argc, char** argv) {
+  if (argc > 1 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::puts("usage: run_episode [task name or file] [scenario (1-based)] [repeat] [seed]\n"
+              "  runs one episode with the fast loop alone and prints its metrics; e.g. run_episode follow_doctor 1 0 0");
+    return 0;
+  }
   try {
     const std::string task_name = argc > 1 ? argv[1] : "follow_doctor";
     const int scenario = argc > 2 ? std::stoi(argv[2]) : 1;

@@ -2,8 +2,10 @@
 # lisn::sim — the deterministic Box2D simulator, task loading, the episode runner. One client
 # of the library: it drives the same navigator a robot would. Box2D and nlohmann-json stay
 # private: no public header includes them.
-add_library(lisn_sim STATIC src/world.cpp src/task_loader.cpp src/episode.cpp src/image.cpp src/camera.cpp
-            src/perception.cpp)
+add_library(lisn_sim STATIC
+  src/world.cpp src/task_loader.cpp src/episode.cpp src/image.cpp src/camera.cpp src/perception.cpp
+  src/json_io.cpp src/plots.cpp src/bench_summary.cpp src/results.cpp src/bench_options.cpp src/bench_runner.cpp
+  src/bench_main.cpp)
 add_library(lisn::sim ALIAS lisn_sim)
 set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)
 target_include_directories(lisn_sim PUBLIC
@@ -11,5 +13,4 @@ target_include_directories(lisn_sim PUBLIC
 target_link_libraries(lisn_sim PUBLIC lisn_nav PRIVATE box2d::box2d nlohmann_json::nlohmann_json PkgConfig::STB
                       $<BUILD_INTERFACE:lisn_warnings>)
 target_compile_definitions(lisn_sim PRIVATE
-  LISN_SOURCE_TASKS_DIR="${PROJECT_SOURCE_DIR}/tasks"
-  LISN_INSTALL_TASKS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lisn/tasks")
+  LISN_VERSION="${PROJECT_VERSION}")

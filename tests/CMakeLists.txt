@@ -17,7 +17,8 @@ add_executable(lisn_tests
   test_tasks.cpp
   test_camera.cpp
   test_modulation.cpp
-  test_vlm.cpp)
+  test_vlm.cpp
+  test_navigator.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json
                       PkgConfig::HTTPLIB Threads::Threads lisn_warnings)
 catch_discover_tests(lisn_tests)
@@ -50,6 +51,8 @@ foreach(mode find_package add_subdirectory)
       --test-command lisn_consumer)
 endforeach()
 set_tests_properties(consumer_find_package PROPERTIES FIXTURES_REQUIRED lisn_installed)
+add_test(NAME consumer_installed_programs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/installed_test.sh ${consumer_prefix})
+set_tests_properties(consumer_installed_programs PROPERTIES FIXTURES_REQUIRED lisn_installed)
 
 # lisn_bench end to end.
 add_test(NAME lisn_bench_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:lisn_bench>)

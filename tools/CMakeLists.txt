@@ -4,6 +4,11 @@ target_link_libraries(lisn_bench_core PRIVATE lisn::nav lisn_warnings)
 add_executable(lisn_render lisn_render.cpp)
 target_link_libraries(lisn_render PRIVATE lisn::sim lisn_warnings)
 add_executable(lisn_bench lisn_bench.cpp)
-target_link_libraries(lisn_bench PRIVATE lisn::sim lisn::modulation nlohmann_json::nlohmann_json Threads::Threads lisn_warnings)
+target_link_libraries(lisn_bench PRIVATE lisn::sim lisn_warnings)
 add_executable(lisn_perf lisn_perf.cpp)
 target_link_libraries(lisn_perf PRIVATE lisn::sim lisn::modulation nlohmann_json::nlohmann_json lisn_warnings)
+if(LISN_INSTALL)
+  # An installed lisn_bench finds its tasks under its own prefix (lisn::tasksDir), wherever
+  # that prefix was installed to.
+  install(TARGETS lisn_bench lisn_render lisn_perf RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

@@ -18,6 +18,20 @@
 
 namespace {
 
+const char* kHelp = R"(lisn_render — the first camera frame and the top-down view of a task's scenario, as PNG
+
+usage:
+  lisn_render [--task NAME|FILE] [--scenario K] [--time S] [--out DIR]
+  lisn_render --all --out DIR
+
+  --task T       a task name or task file (default follow_doctor)
+  --scenario K   its scenario K, 1-based (default 1)
+  --time S       simulate S seconds first (default 0)
+  --out DIR      where the PNGs go (default .)
+  --all          scenario 1 of each of the five LISN tasks
+  --help         this text
+)";
+
 void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, const std::filesystem::path& out) {
   using namespace lisn::sim;
   const Scenario& sc = task.scenarios.at(scenario);
@@ -53,24 +67,37 @@ int main(int argc, char** argv) {
   int scenario = 1;
   double time_s = 0.0;
   bool all = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "lisn_render: %s needs a value\n", a.c_str());
-        std::exit(2);
+  try {
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      auto value = [&]() -> std::string {
+        if (i + 1 >= argc) throw lisn::Error(a + " needs a value (see --help)");
+        return argv[++i];
+      };
+      auto number = [&](auto parse) {
+        const std::string v = value();
+        try {
+          std::size_t used = 0;
+          const auto x = parse(v, &used);
+          if (used == v.size()) return x;
+        } catch (const std::exception&) {
+        }
+        throw lisn::Error(a + " expects a number, got '" + v + "'");
+      };
+      if (a == "--help" || a == "-h") {
+        std::fputs(kHelp, stdout);
+        return 0;
       }
-      return argv[++i];
-    };
-    if (a == "--task") task_name = value();
-    else if (a == "--scenario") scenario = std::stoi(value());
-    else if (a == "--out") out = value();
-    else if (a == "--time") time_s = std::stod(value());
-    else if (a == "--all") all = true;
-    else {
-      std::fprintf(stderr, "usage: lisn_render [--task NAME|FILE] [--scenario K] [--time S] [--out DIR] | --all --out DIR\n");
-      return 2;
+      if (a == "--task") task_name = value();
+      else if (a == "--scenario") scenario = number([](const std::string& v, std::size_t* n) { return std::stoi(v, n); });
+      else if (a == "--out") out = value();
+      else if (a == "--time") time_s = number([](const std::string& v, std::size_t* n) { return std::stod(v, n); });
+      else if (a == "--all") all = true;
+      else throw lisn::Error("unknown argument '" + a + "' (see --help)");
     }
+  } catch (const lisn::Error& e) {
+    std::fprintf(stderr, "lisn_render: %s\n", e.what());
+    return 2;
   }
   try {
     if (all) {

@@ -4,8 +4,6 @@
 // written into the deterministic output.
 #include "lisn/sim/episode.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,12 +15,11 @@
 #include "lisn/core/random.hpp"
 #include "lisn/nav/methods.hpp"
 #include "lisn/sim/image.hpp"
+#include "json_io.hpp"
 #include "scene_geometry.hpp"
 
 namespace lisn::sim {
 namespace {
-
-using Json = nlohmann::ordered_json;
 
 // A point uniform in the disc of radius r around c, kept clear of static geometry by
 // `clearance`; after 20 failed draws, c itself.
@@ -43,10 +40,6 @@ bool goalReached(const SuccessSpec::Goal& goal, const std::vector<const NamedReg
     if (containsPoint(r->polygon, p)) return true;
   return false;
 }
-
-Json vec(const Vec2& v) { return Json::array({v.x(), v.y()}); }
-
-Json optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
 
 // The last lockstep frame of this thread's last episode, kept for its next: a fresh 2.4 MB
 // frame costs some 600 page faults, which on a VM took longer than the render itself. Every
@@ -189,7 +182,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     throw std::out_of_range("task '" + task.name + "' has " + std::to_string(task.scenarios.size()) +
                             " scenarios; scenario " + std::to_string(scenario_index + 1) + " does not exist");
   if (config.renderer && &config.renderer->scene() != &task.scene)
-    throw std::invalid_argument("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
+    throw Error("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
   const Method& method = MethodRegistry::global().at(config.method);
   const auto wall_start = std::chrono::steady_clock::now();
   const Scenario& scenario = task.scenarios[scenario_index];
@@ -349,32 +342,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   return result;
 }
 
-std::string metricsJson(const EpisodeMetrics& m) {
-  Json j;
-  j["success"] = m.success;
-  j["failure"] = m.failure;
-  j["collisions"] = m.collisions;
-  j["path_smoothness"] = m.path_smoothness;
-  j["subject_score"] = optional(m.subject_score);
-  j["region_score"] = optional(m.region_score);
-  j["time_to_goal_s"] = optional(m.time_to_goal_s);
-  j["path_length_m"] = m.path_length_m;
-  j["min_person_distance_m"] = optional(m.min_person_distance_m);
-  j["avg_person_distance_m"] = optional(m.avg_person_distance_m);
-  j["intimate_pct"] = optional(m.intimate_pct);
-  j["personal_pct"] = optional(m.personal_pct);
-  j["social_pct"] = optional(m.social_pct);
-  j["time_not_moving_s"] = m.time_not_moving_s;
-  j["avg_speed_mps"] = m.avg_speed;
-  j["avg_abs_acceleration_mps2"] = m.avg_abs_acceleration;
-  j["avg_abs_jerk_mps3"] = m.avg_abs_jerk;
-  j["duration_s"] = m.duration_s;
-  Json v = Json::array();
-  for (const RegionViolation& r : m.violations)
-    v.push_back({{"region", r.region}, {"start_s", r.start_s}, {"duration_s", r.duration_s}, {"severity", r.severity}});
-  j["violations"] = v;
-  return j.dump();
-}
+std::string metricsJson(const EpisodeMetrics& m) { return Json(m).dump(); }
 
 std::string episodeJson(const EpisodeResult& r) {
   Json j;
@@ -388,7 +356,7 @@ std::string episodeJson(const EpisodeResult& r) {
   j["robot_start"] = {r.robot_start.position.x(), r.robot_start.position.y(), r.robot_start.yaw};
   j["end_reason"] = r.end_reason;
   j["sim_time_s"] = r.sim_time_s;
-  j["metrics"] = Json::parse(metricsJson(r.metrics));
+  j["metrics"] = r.metrics;
   Json samples = Json::array();
   for (std::size_t i = 0; i < r.record.t.size(); ++i) {
     Json people = Json::array();
@@ -408,15 +376,7 @@ std::string episodeJson(const EpisodeResult& r) {
     collisions.push_back({{"t", c.t}, {"kind", c.kind == CollisionEvent::Kind::kPerson ? "person" : "obstacle"},
                           {"other_id", c.other_id}, {"other", c.other_name}});
   j["collisions"] = collisions;
-  Json mods = Json::array();
-  for (const ModulationEvent& m : r.modulations) {
-    Json calls = Json::array();
-    for (const ToolCallRecord& c : m.calls)
-      calls.push_back({{"name", c.name}, {"arguments", c.arguments}, {"ok", c.ok}, {"result", c.result}});
-    mods.push_back({{"requested_at_s", m.requested_at_s}, {"applied_at_s", m.applied_at_s}, {"summary", m.summary},
-                    {"text", m.text}, {"notes", m.notes}, {"calls", calls}});
-  }
-  j["modulations"] = mods;
+  j["modulations"] = r.modulations;
   Json paths = Json::array();
   for (const PathSnapshot& p : r.paths) {
     Json pts = Json::array();

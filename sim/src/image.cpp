@@ -2,6 +2,7 @@
 // Images, drawing, fonts and encoding. stb (Debian's libstb) is used only here, behind our
 // own types: stb_image_write for PNG/JPEG, stb_truetype for text, stb_image to decode.
 #include "lisn/sim/image.hpp"
+#include "lisn/core/error.hpp"
 
 #include "lisn/core/encoding.hpp"
 #include "lisn/core/polygon.hpp"
@@ -23,9 +24,9 @@ Rgb parseColor(std::string_view hex) {
     if (ch >= '0' && ch <= '9') return ch - '0';
     if (ch >= 'a' && ch <= 'f') return ch - 'a' + 10;
     if (ch >= 'A' && ch <= 'F') return ch - 'A' + 10;
-    throw std::invalid_argument("colour '" + std::string(hex) + "' is not of the form #rrggbb");
+    throw Error("colour '" + std::string(hex) + "' is not of the form #rrggbb");
   };
-  if (hex.size() != 7 || hex[0] != '#') throw std::invalid_argument("colour '" + std::string(hex) + "' is not of the form #rrggbb");
+  if (hex.size() != 7 || hex[0] != '#') throw Error("colour '" + std::string(hex) + "' is not of the form #rrggbb");
   auto byte = [&](std::size_t i) { return static_cast<std::uint8_t>(16 * digit(hex[i]) + digit(hex[i + 1])); };
   return {byte(1), byte(3), byte(5)};
 }

@@ -4,6 +4,7 @@
 // except the optional fields docs/tasks.md lists with their defaults.
 #include "lisn/sim/task_loader.hpp"
 
+#include "lisn/modulation/data_dir.hpp"
 #include "lisn/sim/image.hpp"
 #include "scene_geometry.hpp"
 
@@ -567,17 +568,7 @@ Scene loadScene(const std::filesystem::path& file) { return parseScene(readJson(
 
 Task loadTask(const std::filesystem::path& file) { return parseTask(readJson(file), file.string(), file); }
 
-std::filesystem::path defaultTasksDir() {
-  if (const char* env = std::getenv("LISN_TASKS_DIR"); env && *env) return env;
-#ifdef LISN_SOURCE_TASKS_DIR
-  if (std::filesystem::exists(LISN_SOURCE_TASKS_DIR)) return LISN_SOURCE_TASKS_DIR;
-#endif
-#ifdef LISN_INSTALL_TASKS_DIR
-  return LISN_INSTALL_TASKS_DIR;
-#else
-  return "tasks";
-#endif
-}
+std::filesystem::path defaultTasksDir() { return tasksDir(); }
 
 Task findTask(const std::string& name_or_path) {
   const std::filesystem::path as_path(name_or_path);

@@ -9,6 +9,7 @@
 //
 // Box2D works in float. Poses read back from it are converted to double once per step.
 #include "lisn/sim/world.hpp"
+#include "lisn/core/error.hpp"
 
 #include <box2d/box2d.h>
 
@@ -537,8 +538,8 @@ struct World::Impl : public b2ContactListener {
 World::World(const Scene& scene, const Pose2& robot_start, std::span<const PedestrianSpec> pedestrians,
              const WorldConfig& config, std::uint64_t seed)
     : impl_(std::make_unique<Impl>(scene, config, seed)) {
-  if (!(config.physics_dt_s > 0.0)) throw std::invalid_argument("physics_dt_s must be > 0");
-  if (config.lidar.beams < 1) throw std::invalid_argument("the LiDAR needs at least one beam");
+  if (!(config.physics_dt_s > 0.0)) throw Error("physics_dt_s must be > 0");
+  if (config.lidar.beams < 1) throw Error("the LiDAR needs at least one beam");
   impl_->pedestrian_specs.assign(pedestrians.begin(), pedestrians.end());
   impl_->build(robot_start);
 }

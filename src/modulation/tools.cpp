@@ -80,78 +80,334 @@ bool readNames(const Json& j, std::vector<std::string>& names, std::string& erro
   return !names.empty();
 }
 
-const char* kSchemas = R"JSON([
- {"type": "function", "function": {
-   "name": "update_sfm_param",
-   "description": "Set one parameter of the social-force controller. Weights change by at most 5 per update; velocities are capped to the robot's limits.",
-   "parameters": {"type": "object", "properties": {
-      "param_name": {"type": "string", "enum": ["max_lin_vel", "min_lin_vel", "max_rot_vel", "min_rot_vel", "max_lin_acc", "max_rot_acc",
-                     "sfm_goal_weight", "sfm_obstacle_weight", "sfm_people_weight", "a", "goal_tolerance", "yaw_tolerance",
-                     "local_goal_dist", "min_rot_in_place", "robot_radius", "people_radius", "max_obstacle_dist", "naive_goal_time"]},
-      "value": {"type": "number"}},
-    "required": ["param_name", "value"], "additionalProperties": false}}},
- {"type": "function", "function": {
-   "name": "segment_social_entities",
-   "description": "Segment the named people or objects in the current view and put them on the social costmap, with optional cost attributes per name.",
-   "parameters": {"type": "object", "properties": {
-      "object_names": {"description": "names separated by dots (\"doctor.nurse\") or a list", "anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}]},
-      "cost_attributes": {"type": "object", "additionalProperties": {"type": "object", "properties": {
-          "cost_value": {"type": "number", "minimum": 0, "maximum": 254},
-          "inflation_radius": {"type": "number", "minimum": 0, "maximum": 5},
-          "decay_rate": {"type": "number", "minimum": 0, "maximum": 5}}, "additionalProperties": false}}},
-    "required": ["object_names"], "additionalProperties": false}}},
- {"type": "function", "function": {
-   "name": "point_goal",
-   "description": "Point at the named target in the current view and make the point in front of it the navigation goal.",
-   "parameters": {"type": "object", "properties": {"target": {"type": "string"}}, "required": ["target"], "additionalProperties": false}}},
- {"type": "function", "function": {
-   "name": "set_follow_target",
-   "description": "Follow the named person (or instance id) in the current view, keeping a distance between d_min and d_max metres.",
-   "parameters": {"type": "object", "properties": {
-      "target": {"anyOf": [{"type": "string"}, {"type": "integer"}]},
-      "d_min": {"type": "number", "minimum": 0.5, "maximum": 6},
-      "d_max": {"type": "number", "minimum": 0.5, "maximum": 6}},
-    "required": ["target"], "additionalProperties": false}}},
- {"type": "function", "function": {
-   "name": "mark_region",
-   "description": "Mark the named regions in the current view (rooms, floor markings) to avoid or to prefer.",
-   "parameters": {"type": "object", "properties": {
-      "target": {"type": "string"},
-      "mode": {"type": "string", "enum": ["avoid", "prefer"]},
-      "cost": {"type": "integer", "minimum": 1, "maximum": 254}},
-    "required": ["target", "mode"], "additionalProperties": false}}}
-])JSON";
+// What a tool handler answers: applied (with what was applied, clamped or capped) or
+// rejected (with why), for the model to read.
+struct Reply {
+  bool ok = false;
+  std::string text;
+  static Reply applied(std::string text) { return {true, std::move(text)}; }
+  static Reply rejected(const std::string& why) { return {false, "rejected: " + why}; }
+};
+
+struct ToolCallContext {
+  const Json& args;
+  Modulation& m;
+  PerceptionTools* perception;
+  const SafetyEnvelope& env;
+  ControllerParams& params;  ///< the parameters as this update has set them so far
+};
+
+// The follow band's upper bound: the envelope's, never beyond what the costmap accepts.
+double maxBandDistance(const SafetyEnvelope& env) { return std::min(env.d_max_hi, SocialEntityLimits::kMaxBandDistance); }
+
+// update_sfm_param: A controller parameter by name, its range checked; weights change by at most max_weight_step
+// per update (from the parameters at begin(), chaining within the update); velocities are capped
+// to the robot's limits.
+Reply updateSfmParam(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  Modulation& m = ctx.m;
+  const SafetyEnvelope& env = ctx.env;
+  ControllerParams& params = ctx.params;
+  std::string error;
+  if (unknownKeys(args, {"param_name", "param", "value"}, error)) return Reply::rejected(error);
+  const Json* pn = args.contains("param_name") ? &args["param_name"] : (args.contains("param") ? &args["param"] : nullptr);
+  if (!pn || !pn->is_string()) return Reply::rejected("param_name (a string) is required");
+  const std::string param = pn->get<std::string>();
+  if (!args.contains("value")) return Reply::rejected("value (a number) is required");
+  double value;
+  if (!finiteNumber(args["value"], value)) return Reply::rejected("value must be a finite number, got " + args["value"].dump());
+  if (std::string problem = paramProblem(param, value); !problem.empty()) return Reply::rejected(problem);
+  double applied = value;
+  std::string note;
+  if (param == "sfm_goal_weight" || param == "sfm_obstacle_weight" || param == "sfm_people_weight") {
+    const double current = getParam(params, param);
+    applied = std::clamp(value, current - env.max_weight_step, current + env.max_weight_step);
+    if (applied != value) note = " (clamped from " + num(value) + ": at most " + num(env.max_weight_step) + " per update from " + num(current) + ")";
+  } else if (param == "max_lin_vel" && value > env.hw_max_linear) {
+    applied = env.hw_max_linear;
+    note = " (capped to the robot's limit " + num(applied) + " m/s)";
+  } else if (param == "max_rot_vel" && value > env.hw_max_angular) {
+    applied = env.hw_max_angular;
+    note = " (capped to the robot's limit " + num(applied) + " rad/s)";
+  }
+  setParam(params, param, applied);
+  auto it = std::find_if(m.params.begin(), m.params.end(), [&](const auto& p) { return p.first == param; });
+  if (it != m.params.end()) it->second = applied;
+  else m.params.emplace_back(param, applied);
+  return Reply::applied(param + " = " + num(applied) + note);
+}
+
+// segment_social_entities: The named people or objects in view become social-costmap entities, with optional cost
+// attributes per name (validated first: a bad one rejects the whole call).
+Reply segmentSocialEntities(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  Modulation& m = ctx.m;
+  PerceptionTools* perception = ctx.perception;
+  std::string error;
+  if (unknownKeys(args, {"object_names", "cost_attributes"}, error)) return Reply::rejected(error);
+  if (!args.contains("object_names")) return Reply::rejected("object_names is required");
+  std::vector<std::string> names;
+  if (!readNames(args["object_names"], names, error)) return Reply::rejected(error);
+  // Cost attributes, validated first: a bad one rejects the whole call.
+  std::vector<std::pair<std::string, EntityMark>> attrs;
+  if (args.contains("cost_attributes")) {
+    if (!args["cost_attributes"].is_object()) return Reply::rejected("cost_attributes must be an object keyed by object name");
+    for (auto it = args["cost_attributes"].begin(); it != args["cost_attributes"].end(); ++it) {
+      if (!it.value().is_object()) return Reply::rejected("cost_attributes['" + it.key() + "'] must be an object");
+      EntityMark e;
+      struct Field {
+        const char* key;
+        double* dst;
+        double lo, hi;
+      };
+      for (const Field& f : {Field{"cost_value", &e.cost_value, 0.0, 254.0}, Field{"inflation_radius", &e.inflation_radius, 0.0, 5.0},
+                             Field{"decay_rate", &e.decay_rate, 0.0, 5.0}}) {
+        if (!it.value().contains(f.key)) continue;
+        double v;
+        if (!finiteNumber(it.value()[f.key], v) || v < f.lo || v > f.hi)
+          return Reply::rejected("cost_attributes['" + it.key() + "']." + f.key + " = " + it.value()[f.key].dump() + " is out of range [" +
+                        num(f.lo) + ", " + num(f.hi) + "]");
+        *f.dst = v;
+      }
+      for (auto f = it.value().begin(); f != it.value().end(); ++f)
+        if (f.key() != "cost_value" && f.key() != "inflation_radius" && f.key() != "decay_rate")
+          return Reply::rejected("cost_attributes['" + it.key() + "'] has unknown key '" + f.key() + "'");
+      attrs.emplace_back(normaliseName(it.key()), e);
+    }
+  }
+  if (!perception) return Reply::rejected("no perception is available to this modulator");
+  const auto found = perception->segment(names);
+  std::string marked, missing;
+  std::set<std::string> seen_classes;
+  for (const PerceivedInstance& inst : found) {
+    seen_classes.insert(inst.cls);
+    if (inst.is_region) continue;  // regions are for mark_region
+    EntityMark e;
+    // Attributes keyed by a part of the name ("doctor" for "the doctor", "nurse" for "nurses").
+    for (const auto& [key, a] : attrs)
+      if (key == inst.cls || inst.cls.find(key) != std::string::npos || key.find(inst.cls) != std::string::npos ||
+          canonicalName(key) == inst.cls)
+        e = a;
+    e.target_id = inst.id;
+    e.label = inst.cls;
+    m.entities.push_back(e);
+    marked += (marked.empty() ? "" : ", ") + inst.name + " (#" + std::to_string(inst.id) + ", " + inst.cls + ")";
+  }
+  for (const std::string& n : names) {
+    const std::string c = canonicalName(n).empty() ? n : canonicalName(n);
+    if (!seen_classes.count(c) && !(c == "person" && !found.empty())) missing += (missing.empty() ? "" : ", ") + n;
+  }
+  return Reply::applied((marked.empty() ? std::string("no entity marked") : "marked " + marked) + (missing.empty() ? "" : "; not in view: " + missing));
+}
+
+// point_goal: The named target in view becomes the navigation goal (its points averaged, as LISN did).
+Reply pointGoal(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  Modulation& m = ctx.m;
+  PerceptionTools* perception = ctx.perception;
+  std::string error;
+  if (unknownKeys(args, {"target"}, error)) return Reply::rejected(error);
+  if (!args.contains("target") || !args["target"].is_string()) return Reply::rejected("target (a string) is required");
+  if (!perception) return Reply::rejected("no perception is available to this modulator");
+  const PerceivedPoints pts = perception->point(args["target"].get<std::string>());
+  if (pts.world_points.empty()) return Reply::rejected(pts.reason.empty() ? "the target is not in view" : pts.reason);
+  Vec2 goal = Vec2::Zero();
+  for (const Vec2& p : pts.world_points) goal += p;
+  goal /= static_cast<double>(pts.world_points.size());  // averaged to one point, as LISN did
+  m.goal = goal;
+  m.goal_yaw.reset();
+  return Reply::applied("goal set to (" + num(goal.x()) + ", " + num(goal.y()) + ") in front of " + pts.name);
+}
+
+// set_follow_target: A person in view, by name or instance id, becomes the follow target with its band.
+Reply setFollowTarget(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  Modulation& m = ctx.m;
+  PerceptionTools* perception = ctx.perception;
+  const SafetyEnvelope& env = ctx.env;
+  std::string error;
+  if (unknownKeys(args, {"target", "d_min", "d_max"}, error)) return Reply::rejected(error);
+  if (!args.contains("target")) return Reply::rejected("target (a name or an instance id) is required");
+  FollowTarget f;
+  for (const char* key : {"d_min", "d_max"}) {
+    if (!args.contains(key)) continue;
+    double v;
+    if (!finiteNumber(args[key], v) || v < env.d_min_lo || v > maxBandDistance(env))
+      return Reply::rejected(std::string(key) + " = " + args[key].dump() + " is out of range [" + num(env.d_min_lo) + ", " +
+                    num(maxBandDistance(env)) + "] m");
+    (std::string(key) == "d_min" ? f.band.d_min : f.band.d_max) = v;
+  }
+  if (f.band.d_min > f.band.d_max) return Reply::rejected("d_min must not exceed d_max");
+  if (!perception) return Reply::rejected("no perception is available to this modulator");
+  const Json& t = args["target"];
+  std::optional<int> by_id;
+  std::string target_name;
+  if (t.is_number_integer()) by_id = t.get<int>();
+  else if (t.is_string()) {
+    target_name = t.get<std::string>();
+    if (!target_name.empty() && target_name[0] == '#') {
+      try {
+        by_id = std::stoi(target_name.substr(1));
+      } catch (const std::exception&) {
+        return Reply::rejected("target '" + target_name + "' is not a name or an instance id");
+      }
+    }
+  } else {
+    return Reply::rejected("target must be a name or an instance id");
+  }
+  const std::vector<std::string> names{by_id ? std::string("person") : target_name};
+  const auto found = perception->segment(names);
+  const PerceivedInstance* best = nullptr;
+  for (const PerceivedInstance& inst : found)
+    if (inst.is_person && (!by_id || inst.id == *by_id) && (!best || inst.pixels > best->pixels)) best = &inst;
+  if (!best) return Reply::rejected("no person matching '" + (by_id ? "#" + std::to_string(*by_id) : target_name) + "' is in view");
+  f.target_id = best->id;
+  f.label = best->cls;
+  m.follow = f;
+  return Reply::applied("following " + best->name + " (#" + std::to_string(best->id) + ") in a band of " + num(f.band.d_min) + "–" +
+             num(f.band.d_max) + " m");
+}
+
+// mark_region: The named regions in view are marked to avoid or to prefer.
+Reply markRegion(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  Modulation& m = ctx.m;
+  PerceptionTools* perception = ctx.perception;
+  std::string error;
+  if (unknownKeys(args, {"target", "mode", "cost"}, error)) return Reply::rejected(error);
+  if (!args.contains("target") || !args["target"].is_string()) return Reply::rejected("target (a string) is required");
+  if (!args.contains("mode") || !args["mode"].is_string() || (args["mode"] != "avoid" && args["mode"] != "prefer"))
+    return Reply::rejected("mode must be \"avoid\" or \"prefer\"");
+  const RegionMode mode = args["mode"] == "avoid" ? RegionMode::kAvoid : RegionMode::kPrefer;
+  int cost = mode == RegionMode::kAvoid ? 254 : 80;
+  if (args.contains("cost")) {
+    if (!args["cost"].is_number_integer() || args["cost"].get<int>() < 1 || args["cost"].get<int>() > 254)
+      return Reply::rejected("cost must be an integer in [1, 254], got " + args["cost"].dump());
+    cost = args["cost"].get<int>();
+  }
+  if (!perception) return Reply::rejected("no perception is available to this modulator");
+  const std::vector<std::string> names{args["target"].get<std::string>()};
+  std::string marked;
+  for (const PerceivedInstance& inst : perception->segment(names)) {
+    if (!inst.is_region) continue;
+    m.regions.push_back({inst.name, inst.footprint, mode, static_cast<std::uint8_t>(cost)});
+    marked += (marked.empty() ? "" : ", ") + inst.name;
+  }
+  if (marked.empty()) return Reply::rejected("no region matching '" + names[0] + "' is in view");
+  return Reply::applied(std::string(mode == RegionMode::kAvoid ? "avoiding " : "preferring ") + marked);
+}
+
+struct Tool {
+  std::string_view name;
+  Reply (*handle)(const ToolCallContext&);
+};
+// The tools in schema order; the reference's name for segment_social_entities is an alias.
+constexpr Tool kTools[] = {{"update_sfm_param", updateSfmParam},
+                           {"segment_social_entities", segmentSocialEntities},
+                           {"point_goal", pointGoal},
+                           {"set_follow_target", setFollowTarget},
+                           {"mark_region", markRegion}};
+constexpr Tool kAliases[] = {{"segment_social_entities_from_name", segmentSocialEntities}};
+
+// The tool schemas, from the controller's parameter specs, the social-entity limits and the
+// envelope: what the model is told is what the dispatcher accepts.
+Json schemas(const SafetyEnvelope& env) {
+  Json names = Json::array();
+  std::string ranges;
+  for (const ParamSpec& spec : kControllerParamSpecs) {
+    names.push_back(std::string(spec.name));
+    ranges += (ranges.empty() ? "" : ", ") + std::string(spec.name) + " [" + num(spec.min) + ", " + num(spec.max) + "]" +
+              (spec.unit.empty() ? "" : " " + std::string(spec.unit));
+  }
+  auto function = [](const char* name, const std::string& description, Json parameters) {
+    return Json{{"type", "function"}, {"function", {{"name", name}, {"description", description}, {"parameters", std::move(parameters)}}}};
+  };
+  auto number = [](double lo, double hi) { return Json{{"type", "number"}, {"minimum", lo}, {"maximum", hi}}; };
+  using L = SocialEntityLimits;
+  Json out = Json::array();
+  out.push_back(function(
+      "update_sfm_param",
+      "Set one parameter of the social-force controller. Weights change by at most " + num(env.max_weight_step) +
+          " per update; max_lin_vel is capped to the robot's " + num(env.hw_max_linear) + " m/s and max_rot_vel to its " +
+          num(env.hw_max_angular) + " rad/s. Ranges: " + ranges + ".",
+      {{"type", "object"},
+       {"properties", {{"param_name", {{"type", "string"}, {"enum", names}}}, {"value", {{"type", "number"}}}}},
+       {"required", {"param_name", "value"}},
+       {"additionalProperties", false}}));
+  out.push_back(function(
+      "segment_social_entities",
+      "Segment the named people or objects in the current view and put them on the social costmap, with optional cost "
+      "attributes per name.",
+      {{"type", "object"},
+       {"properties",
+        {{"object_names",
+          {{"description", "names separated by dots (\"doctor.nurse\") or a list"},
+           {"anyOf", {{{"type", "string"}}, {{"type", "array"}, {"items", {{"type", "string"}}}}}}}},
+         {"cost_attributes",
+          {{"type", "object"},
+           {"additionalProperties",
+            {{"type", "object"},
+             {"properties",
+              {{"cost_value", number(0, L::kMaxCost)},
+               {"inflation_radius", number(0, L::kMaxInflationRadius)},
+               {"decay_rate", number(0, L::kMaxDecayRate)}}},
+             {"additionalProperties", false}}}}}}},
+       {"required", {"object_names"}},
+       {"additionalProperties", false}}));
+  out.push_back(function("point_goal", "Point at the named target in the current view and make the point in front of it the navigation goal.",
+                         {{"type", "object"},
+                          {"properties", {{"target", {{"type", "string"}}}}},
+                          {"required", {"target"}},
+                          {"additionalProperties", false}}));
+  out.push_back(function(
+      "set_follow_target",
+      "Follow the named person (or instance id) in the current view, keeping a distance between d_min and d_max metres.",
+      {{"type", "object"},
+       {"properties",
+        {{"target", {{"anyOf", {{{"type", "string"}}, {{"type", "integer"}}}}}},
+         {"d_min", number(env.d_min_lo, maxBandDistance(env))},
+         {"d_max", number(env.d_min_lo, maxBandDistance(env))}}},
+       {"required", {"target"}},
+       {"additionalProperties", false}}));
+  out.push_back(function("mark_region", "Mark the named regions in the current view (rooms, floor markings) to avoid or to prefer.",
+                         {{"type", "object"},
+                          {"properties",
+                           {{"target", {{"type", "string"}}},
+                            {"mode", {{"type", "string"}, {"enum", {"avoid", "prefer"}}}},
+                            {"cost", {{"type", "integer"}, {"minimum", 1}, {"maximum", cost::kLethal}}}}},
+                          {"required", {"target", "mode"}},
+                          {"additionalProperties", false}}));
+  return out;
+}
 
 }  // namespace
 
-std::string ToolDispatcher::schemasJson() { return Json::parse(kSchemas).dump(); }
+std::string ToolDispatcher::schemasJson(const SafetyEnvelope& envelope) { return schemas(envelope).dump(); }
 
 std::vector<std::string> ToolDispatcher::toolNames() {
   std::vector<std::string> out;
-  for (const Json& t : Json::parse(kSchemas)) out.push_back(t["function"]["name"].get<std::string>());
+  for (const Tool& t : kTools) out.emplace_back(t.name);
   return out;
 }
 
 ToolOutcome ToolDispatcher::dispatch(const ToolCall& call, Modulation& m, PerceptionTools* perception) {
   ToolOutcome o{call.id, call.name, false, {}};
-  auto finish = [&]() {
+  auto finish = [&](Reply r) {
+    o.ok = r.ok;
+    o.result = std::move(r.text);
     m.calls.push_back({call.name, call.arguments, o.ok, o.result});
     if (!o.ok) m.notes.push_back(call.name + ": " + o.result);
     return o;
-  };
-  auto reject = [&](const std::string& why) {
-    o.ok = false;
-    o.result = "rejected: " + why;
-    return finish();
   };
   Json args;
   std::string error;
   std::string name = call.name;
   if (name.rfind("functions.", 0) == 0) name.erase(0, 10);
-  if (!parseArguments(call.arguments, args, error)) return reject(error);
+  if (!parseArguments(call.arguments, args, error)) return finish(Reply::rejected(error));
 
   if (name == "multi_tool_use.parallel") {  // GPT-4o's pseudo-tool: several calls in one
-    if (!args.contains("tool_uses") || !args["tool_uses"].is_array()) return reject("multi_tool_use.parallel needs a 'tool_uses' list");
+    if (!args.contains("tool_uses") || !args["tool_uses"].is_array())
+      return finish(Reply::rejected("multi_tool_use.parallel needs a 'tool_uses' list"));
     std::string results;
     bool all_ok = true;
     int k = 0;
@@ -168,186 +424,14 @@ ToolOutcome ToolDispatcher::dispatch(const ToolCall& call, Modulation& m, Percep
     return o;
   }
 
-  if (name == "update_sfm_param") {
-    if (unknownKeys(args, {"param_name", "param", "value"}, error)) return reject(error);
-    const Json* pn = args.contains("param_name") ? &args["param_name"] : (args.contains("param") ? &args["param"] : nullptr);
-    if (!pn || !pn->is_string()) return reject("param_name (a string) is required");
-    const std::string param = pn->get<std::string>();
-    if (!args.contains("value")) return reject("value (a number) is required");
-    double value;
-    if (!finiteNumber(args["value"], value)) return reject("value must be a finite number, got " + args["value"].dump());
-    if (std::string problem = paramProblem(param, value); !problem.empty()) return reject(problem);
-    double applied = value;
-    std::string note;
-    if (param == "sfm_goal_weight" || param == "sfm_obstacle_weight" || param == "sfm_people_weight") {
-      const double current = getParam(params_, param);
-      applied = std::clamp(value, current - envelope_.max_weight_step, current + envelope_.max_weight_step);
-      if (applied != value) note = " (clamped from " + num(value) + ": at most " + num(envelope_.max_weight_step) + " per update from " + num(current) + ")";
-    } else if (param == "max_lin_vel" && value > envelope_.hw_max_linear) {
-      applied = envelope_.hw_max_linear;
-      note = " (capped to the robot's limit " + num(applied) + " m/s)";
-    } else if (param == "max_rot_vel" && value > envelope_.hw_max_angular) {
-      applied = envelope_.hw_max_angular;
-      note = " (capped to the robot's limit " + num(applied) + " rad/s)";
-    }
-    setParam(params_, param, applied);
-    auto it = std::find_if(m.params.begin(), m.params.end(), [&](const auto& p) { return p.first == param; });
-    if (it != m.params.end()) it->second = applied;
-    else m.params.emplace_back(param, applied);
-    o.ok = true;
-    o.result = param + " = " + num(applied) + note;
-    return finish();
-  }
-
-  if (name == "segment_social_entities" || name == "segment_social_entities_from_name") {
-    if (unknownKeys(args, {"object_names", "cost_attributes"}, error)) return reject(error);
-    if (!args.contains("object_names")) return reject("object_names is required");
-    std::vector<std::string> names;
-    if (!readNames(args["object_names"], names, error)) return reject(error);
-    // Cost attributes, validated first: a bad one rejects the whole call.
-    std::vector<std::pair<std::string, EntityMark>> attrs;
-    if (args.contains("cost_attributes")) {
-      if (!args["cost_attributes"].is_object()) return reject("cost_attributes must be an object keyed by object name");
-      for (auto it = args["cost_attributes"].begin(); it != args["cost_attributes"].end(); ++it) {
-        if (!it.value().is_object()) return reject("cost_attributes['" + it.key() + "'] must be an object");
-        EntityMark e;
-        struct Field {
-          const char* key;
-          double* dst;
-          double lo, hi;
-        };
-        for (const Field& f : {Field{"cost_value", &e.cost_value, 0.0, 254.0}, Field{"inflation_radius", &e.inflation_radius, 0.0, 5.0},
-                               Field{"decay_rate", &e.decay_rate, 0.0, 5.0}}) {
-          if (!it.value().contains(f.key)) continue;
-          double v;
-          if (!finiteNumber(it.value()[f.key], v) || v < f.lo || v > f.hi)
-            return reject("cost_attributes['" + it.key() + "']." + f.key + " = " + it.value()[f.key].dump() + " is out of range [" +
-                          num(f.lo) + ", " + num(f.hi) + "]");
-          *f.dst = v;
-        }
-        for (auto f = it.value().begin(); f != it.value().end(); ++f)
-          if (f.key() != "cost_value" && f.key() != "inflation_radius" && f.key() != "decay_rate")
-            return reject("cost_attributes['" + it.key() + "'] has unknown key '" + f.key() + "'");
-        attrs.emplace_back(normaliseName(it.key()), e);
-      }
-    }
-    if (!perception) return reject("no perception is available to this modulator");
-    const auto found = perception->segment(names);
-    std::string marked, missing;
-    std::set<std::string> seen_classes;
-    for (const PerceivedInstance& inst : found) {
-      seen_classes.insert(inst.cls);
-      if (inst.is_region) continue;  // regions are for mark_region
-      EntityMark e;
-      // Attributes keyed by a part of the name ("doctor" for "the doctor", "nurse" for "nurses").
-      for (const auto& [key, a] : attrs)
-        if (key == inst.cls || inst.cls.find(key) != std::string::npos || key.find(inst.cls) != std::string::npos ||
-            canonicalName(key) == inst.cls)
-          e = a;
-      e.target_id = inst.id;
-      e.label = inst.cls;
-      m.entities.push_back(e);
-      marked += (marked.empty() ? "" : ", ") + inst.name + " (#" + std::to_string(inst.id) + ", " + inst.cls + ")";
-    }
-    for (const std::string& n : names) {
-      const std::string c = canonicalName(n).empty() ? n : canonicalName(n);
-      if (!seen_classes.count(c) && !(c == "person" && !found.empty())) missing += (missing.empty() ? "" : ", ") + n;
-    }
-    o.ok = true;
-    o.result = (marked.empty() ? std::string("no entity marked") : "marked " + marked) + (missing.empty() ? "" : "; not in view: " + missing);
-    return finish();
-  }
-
-  if (name == "point_goal") {
-    if (unknownKeys(args, {"target"}, error)) return reject(error);
-    if (!args.contains("target") || !args["target"].is_string()) return reject("target (a string) is required");
-    if (!perception) return reject("no perception is available to this modulator");
-    const PerceivedPoints pts = perception->point(args["target"].get<std::string>());
-    if (pts.world_points.empty()) return reject(pts.reason.empty() ? "the target is not in view" : pts.reason);
-    Vec2 goal = Vec2::Zero();
-    for (const Vec2& p : pts.world_points) goal += p;
-    goal /= static_cast<double>(pts.world_points.size());  // averaged to one point, as LISN did
-    m.goal = goal;
-    m.goal_yaw.reset();
-    o.ok = true;
-    o.result = "goal set to (" + num(goal.x()) + ", " + num(goal.y()) + ") in front of " + pts.name;
-    return finish();
-  }
-
-  if (name == "set_follow_target") {
-    if (unknownKeys(args, {"target", "d_min", "d_max"}, error)) return reject(error);
-    if (!args.contains("target")) return reject("target (a name or an instance id) is required");
-    FollowTarget f;
-    for (const char* key : {"d_min", "d_max"}) {
-      if (!args.contains(key)) continue;
-      double v;
-      if (!finiteNumber(args[key], v) || v < envelope_.d_min_lo || v > envelope_.d_max_hi)
-        return reject(std::string(key) + " = " + args[key].dump() + " is out of range [" + num(envelope_.d_min_lo) + ", " +
-                      num(envelope_.d_max_hi) + "] m");
-      (std::string(key) == "d_min" ? f.band.d_min : f.band.d_max) = v;
-    }
-    if (f.band.d_min > f.band.d_max) return reject("d_min must not exceed d_max");
-    if (!perception) return reject("no perception is available to this modulator");
-    const Json& t = args["target"];
-    std::optional<int> by_id;
-    std::string target_name;
-    if (t.is_number_integer()) by_id = t.get<int>();
-    else if (t.is_string()) {
-      target_name = t.get<std::string>();
-      if (!target_name.empty() && target_name[0] == '#') {
-        try {
-          by_id = std::stoi(target_name.substr(1));
-        } catch (const std::exception&) {
-          return reject("target '" + target_name + "' is not a name or an instance id");
-        }
-      }
-    } else {
-      return reject("target must be a name or an instance id");
-    }
-    const std::vector<std::string> names{by_id ? std::string("person") : target_name};
-    const auto found = perception->segment(names);
-    const PerceivedInstance* best = nullptr;
-    for (const PerceivedInstance& inst : found)
-      if (inst.is_person && (!by_id || inst.id == *by_id) && (!best || inst.pixels > best->pixels)) best = &inst;
-    if (!best) return reject("no person matching '" + (by_id ? "#" + std::to_string(*by_id) : target_name) + "' is in view");
-    f.target_id = best->id;
-    f.label = best->cls;
-    m.follow = f;
-    o.ok = true;
-    o.result = "following " + best->name + " (#" + std::to_string(best->id) + ") in a band of " + num(f.band.d_min) + "–" +
-               num(f.band.d_max) + " m";
-    return finish();
-  }
-
-  if (name == "mark_region") {
-    if (unknownKeys(args, {"target", "mode", "cost"}, error)) return reject(error);
-    if (!args.contains("target") || !args["target"].is_string()) return reject("target (a string) is required");
-    if (!args.contains("mode") || !args["mode"].is_string() || (args["mode"] != "avoid" && args["mode"] != "prefer"))
-      return reject("mode must be \"avoid\" or \"prefer\"");
-    const RegionMode mode = args["mode"] == "avoid" ? RegionMode::kAvoid : RegionMode::kPrefer;
-    int cost = mode == RegionMode::kAvoid ? 254 : 80;
-    if (args.contains("cost")) {
-      if (!args["cost"].is_number_integer() || args["cost"].get<int>() < 1 || args["cost"].get<int>() > 254)
-        return reject("cost must be an integer in [1, 254], got " + args["cost"].dump());
-      cost = args["cost"].get<int>();
-    }
-    if (!perception) return reject("no perception is available to this modulator");
-    const std::vector<std::string> names{args["target"].get<std::string>()};
-    std::string marked;
-    for (const PerceivedInstance& inst : perception->segment(names)) {
-      if (!inst.is_region) continue;
-      m.regions.push_back({inst.name, inst.footprint, mode, static_cast<std::uint8_t>(cost)});
-      marked += (marked.empty() ? "" : ", ") + inst.name;
-    }
-    if (marked.empty()) return reject("no region matching '" + names[0] + "' is in view");
-    o.ok = true;
-    o.result = std::string(mode == RegionMode::kAvoid ? "avoiding " : "preferring ") + marked;
-    return finish();
-  }
-
+  const ToolCallContext context{args, m, perception, envelope_, params_};
+  for (const Tool& t : kTools)
+    if (t.name == name) return finish(t.handle(context));
+  for (const Tool& t : kAliases)
+    if (t.name == name) return finish(t.handle(context));
   std::string known;
   for (const std::string& n : toolNames()) known += (known.empty() ? "" : ", ") + n;
-  return reject("unknown tool '" + call.name + "' (tools: " + known + ")");
+  return finish(Reply::rejected("unknown tool '" + call.name + "' (tools: " + known + ")"));
 }
 
 }  // namespace lisn

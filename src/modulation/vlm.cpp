@@ -4,6 +4,8 @@
 // dispatched through the one ToolDispatcher, perception results sent back as `tool`
 // messages, until the model stops calling tools. httplib is used only in this file.
 #include "lisn/modulation/vlm.hpp"
+#include "lisn/core/error.hpp"
+#include "lisn/modulation/data_dir.hpp"
 
 #include <httplib.h>
 #include <nlohmann/json.hpp>
@@ -111,12 +113,12 @@ std::string parseReply(const std::string& body, int status, std::vector<ToolCall
 
 void validateVlmConfig(const VlmConfig& c) {
   if (c.endpoint.rfind("http://", 0) != 0 && c.endpoint.rfind("https://", 0) != 0)
-    throw std::invalid_argument("--endpoint must be an http:// or https:// URL, e.g. http://127.0.0.1:8000/v1 (got '" + c.endpoint + "')");
-  if (c.model.empty()) throw std::invalid_argument("--model is required with the vlm backend, e.g. --model gpt-4o");
+    throw Error("--endpoint must be an http:// or https:// URL, e.g. http://127.0.0.1:8000/v1 (got '" + c.endpoint + "')");
+  if (c.model.empty()) throw Error("--model is required with the vlm backend, e.g. --model gpt-4o");
   if (!c.api_key_env.empty() && !std::getenv(c.api_key_env.c_str()))
-    throw std::invalid_argument("the environment variable " + c.api_key_env + " (--api-key-env) is not set");
+    throw Error("the environment variable " + c.api_key_env + " (--api-key-env) is not set");
   if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1)
-    throw std::invalid_argument("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1");
+    throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1");
 }
 
 // The exchange logic, shared by the live client (HTTP transport) and the replay (recorded).
@@ -125,20 +127,13 @@ class Exchange {
   using Transport = std::function<HttpResult(const std::string& body)>;
 
   Exchange(const VlmConfig& config, Transport transport) : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope) {
-    std::string file = config.system_prompt_file;
-    if (file.empty()) {
-      const char* env = std::getenv("LISN_TASKS_DIR");
-      file = std::string(env && *env ? env :
-#ifdef LISN_SOURCE_TASKS_DIR
-                                     LISN_SOURCE_TASKS_DIR
-#else
-                                     "tasks"
-#endif
-                         ) +
-             "/prompts/" + promptName(config.method) + ".md";
-    }
+    const std::string file = config.system_prompt_file.empty()
+                                 ? (tasksDir() / "prompts" / (promptName(config.method) + ".md")).string()
+                                 : config.system_prompt_file;
     system_prompt_ = readFile(file);
-    if (system_prompt_.empty()) system_prompt_ = fallbackPrompt(config.method);
+    if (system_prompt_.empty())  // a model told nothing of its tools would answer nonsense
+      throw Error("no system prompt in " + file + " (it is missing or empty): set LISN_TASKS_DIR to the tasks folder, or "
+                  "VlmConfig::system_prompt_file");
   }
 
   static std::string promptName(VlmConfig::Method m) {
@@ -148,15 +143,6 @@ class Exchange {
       case VlmConfig::Method::kModulator: break;
     }
     return "modulator";
-  }
-  static std::string fallbackPrompt(VlmConfig::Method m) {
-    switch (m) {
-      case VlmConfig::Method::kVlmNav: return "Choose the numbered action that best follows the instruction. Answer {'action': k}; 0 turns around.";
-      case VlmConfig::Method::kVlmSocialNav:
-        return "Answer 'Move DIRECTION with SPEED', DIRECTION one of left, straight, right; SPEED one of slow down, constant, speed up, stop.";
-      case VlmConfig::Method::kModulator: break;
-    }
-    return "You modulate a social-force navigation controller through tools.";
   }
 
   // One HTTP call with retries for 429 and 5xx; the error message, empty on success.
@@ -259,7 +245,7 @@ class Exchange {
       Json body{{"model", config_.model}, {"messages", messages}, {"max_tokens", config_.max_tokens},
                 {"temperature", config_.temperature}};
       if (use_tools) {
-        body["tools"] = Json::parse(ToolDispatcher::schemasJson());
+        body["tools"] = Json::parse(ToolDispatcher::schemasJson(config_.envelope));
         body["tool_choice"] = "auto";
       }
       std::vector<ToolCall> calls;

@@ -18,10 +18,10 @@ std::unique_ptr<Modulator> vlmBackend(const ModulatorBackend& b, VlmConfig::Meth
   vc.method = asked;
   if (b.name == "vlm") return std::make_unique<VlmModulator>(vc);
   if (b.name == "replay") {
-    if (!b.recording) throw std::invalid_argument("the replay backend needs a recording (--replay FILE)");
+    if (!b.recording) throw Error("the replay backend needs a recording (--replay FILE)");
     return std::make_unique<ReplayModulator>(b.recording, vc);
   }
-  throw std::invalid_argument("unknown backend '" + b.name + "' (backends: rules, vlm, replay)");
+  throw Error("unknown backend '" + b.name + "' (backends: rules, vlm, replay)");
 }
 
 std::vector<Method> builtIns() {
@@ -75,11 +75,11 @@ MethodRegistry::MethodRegistry() {
 }
 
 void MethodRegistry::add(Method method) {
-  if (method.name.empty()) throw std::invalid_argument("a method needs a name");
-  if (!method.make_fast_loop) throw std::invalid_argument("method '" + method.name + "' needs a fast loop (make_fast_loop)");
+  if (method.name.empty()) throw Error("a method needs a name");
+  if (!method.make_fast_loop) throw Error("method '" + method.name + "' needs a fast loop (make_fast_loop)");
   std::lock_guard lock(mutex_);
   for (const auto& m : methods_)
-    if (m->name == method.name) throw std::invalid_argument("method '" + method.name + "' is registered already");
+    if (m->name == method.name) throw Error("method '" + method.name + "' is registered already");
   methods_.push_back(std::make_unique<Method>(std::move(method)));
 }
 
@@ -94,7 +94,7 @@ const Method& MethodRegistry::at(std::string_view name) const {
   if (const Method* m = find(name)) return *m;
   std::string known;
   for (const std::string& n : names()) known += (known.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown method '" + std::string(name) + "' (methods: " + known + ")");
+  throw Error("unknown method '" + std::string(name) + "' (methods: " + known + ")");
 }
 
 std::vector<std::string> MethodRegistry::names() const {

@@ -14,7 +14,7 @@ Navigator::Navigator(const GridGeometry& grid, const StaticGeometry& static_map,
       planner_(config_.planner, config_.plan_goal_tolerance_m),
       controller_(config_.controller),
       loop_(std::move(loop)) {
-  if (!loop_) throw std::invalid_argument("Navigator needs a fast loop");
+  if (!loop_) throw Error("Navigator needs a fast loop");
   controller_.reserve(config_.reserve_people, config_.reserve_scan_points);
 }
 

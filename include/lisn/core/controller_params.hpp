@@ -5,6 +5,7 @@
 /// modulator) uses to set them: sfm_local_controller's names, LISN's values as defaults.
 /// Each has a documented valid range; `setParam` by name checks it.
 
+#include "lisn/core/error.hpp"
 #include "lisn/core/sfm.hpp"
 
 #include <array>
@@ -78,9 +79,9 @@ inline constexpr std::array<ParamSpec, 18> kControllerParamSpecs{{
 
 /// Raised by setParam/getParam for an unknown name or a value out of range. what() says
 /// which parameter, which value and what was expected.
-class ParamError : public std::invalid_argument {
+class ParamError : public Error {
  public:
-  using std::invalid_argument::invalid_argument;
+  using Error::Error;
 };
 
 /// The spec of `name`, or nullptr when no parameter has that name.

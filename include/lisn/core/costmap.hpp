@@ -24,6 +24,7 @@
 /// Invariant for determinism: every layer's cost is a pure function of its current inputs
 /// (never of the order they arrived in), and layers combine by max, which is commutative.
 
+#include "lisn/core/error.hpp"
 #include "lisn/core/grid.hpp"
 
 #include <algorithm>
@@ -32,6 +33,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -167,6 +169,15 @@ struct StaticGeometry {
 
 // ----------------------------------------------------------------------------------------
 
+/// The ranges every social entity is held to: by the costmap, by the tools that make entities
+/// and by the schemas the model reads (lisn::ToolDispatcher::schemasJson), one source for all.
+struct SocialEntityLimits {
+  static constexpr double kMaxCost = 254.0;             ///< C_base and band costs ∈ [0, this]
+  static constexpr double kMaxInflationRadius = 5.0;    ///< R ∈ [0, this] m
+  static constexpr double kMaxDecayRate = 5.0;          ///< λ ∈ [0, this] 1/m
+  static constexpr double kMaxBandDistance = 5.0;       ///< a follow band's d_max ≤ this, m
+};
+
 /// A social-costmap entity: a tracked person or object the slow loop marked.
 struct SocialEntity {
   int id = 0;                    ///< stable id (the tracked instance); one entity per id
@@ -185,18 +196,29 @@ struct SocialEntity {
 
 /// Why `e` is not a valid entity, or an empty string.
 inline std::string socialEntityProblem(const SocialEntity& e) {
-  auto bad = [](const char* what, double v, const char* range) {
-    return std::string("social entity ") + what + " = " + std::to_string(v) + " is out of range: expected " + range;
+  using L = SocialEntityLimits;
+  auto range = [](double hi, const char* unit) {
+    std::ostringstream r;
+    r << "[0, " << hi << "]" << unit;
+    return r.str();
+  };
+  auto bad = [](const char* what, double v, const std::string& expected) {
+    return std::string("social entity ") + what + " = " + std::to_string(v) + " is out of range: expected " + expected;
   };
   if (!allFinite(e.position)) return "social entity position is not finite";
-  if (!(e.cost_value >= 0.0 && e.cost_value <= 254.0)) return bad("cost_value", e.cost_value, "[0, 254]");
-  if (!(e.inflation_radius >= 0.0 && e.inflation_radius <= 5.0)) return bad("inflation_radius", e.inflation_radius, "[0, 5] m");
-  if (!(e.decay_rate >= 0.0 && e.decay_rate <= 5.0)) return bad("decay_rate", e.decay_rate, "[0, 5] 1/m");
+  if (!(e.cost_value >= 0.0 && e.cost_value <= L::kMaxCost)) return bad("cost_value", e.cost_value, range(L::kMaxCost, ""));
+  if (!(e.inflation_radius >= 0.0 && e.inflation_radius <= L::kMaxInflationRadius))
+    return bad("inflation_radius", e.inflation_radius, range(L::kMaxInflationRadius, " m"));
+  if (!(e.decay_rate >= 0.0 && e.decay_rate <= L::kMaxDecayRate)) return bad("decay_rate", e.decay_rate, range(L::kMaxDecayRate, " 1/m"));
   if (e.band) {
     const auto& b = *e.band;
-    if (!(b.d_min >= 0.0 && b.d_max >= b.d_min && b.d_max <= 5.0)) return "social entity band needs 0 <= d_min <= d_max <= 5 m";
+    if (!(b.d_min >= 0.0 && b.d_max >= b.d_min && b.d_max <= L::kMaxBandDistance)) {
+      std::ostringstream why;
+      why << "social entity band needs 0 <= d_min <= d_max <= " << L::kMaxBandDistance << " m";
+      return why.str();
+    }
     for (double c : {b.inner_cost, b.band_cost, b.outer_cost})
-      if (!(c >= 0.0 && c <= 254.0)) return bad("band cost", c, "[0, 254]");
+      if (!(c >= 0.0 && c <= L::kMaxCost)) return bad("band cost", c, range(L::kMaxCost, ""));
   }
   return {};
 }
@@ -207,10 +229,10 @@ class SocialLayer final : public SemanticLayer {
  public:
   explicit SocialLayer(const GridGeometry& g) : g_(g), grid_(g.cellCount(), cost::kFree) {}
 
-  /// Adds the entity or replaces the one with its id. Throws std::invalid_argument when a
+  /// Adds the entity or replaces the one with its id. Throws lisn::Error when a
   /// value is out of range (see socialEntityProblem), changing nothing.
   void setEntity(const SocialEntity& e) {
-    if (std::string problem = socialEntityProblem(e); !problem.empty()) throw std::invalid_argument(problem);
+    if (std::string problem = socialEntityProblem(e); !problem.empty()) throw Error(problem);
     auto it = std::lower_bound(entities_.begin(), entities_.end(), e.id, [](const Stamp& s, int id) { return s.entity.id < id; });
     if (it != entities_.end() && it->entity.id == e.id) {
       dirty_.add(it->box);
@@ -334,11 +356,11 @@ class RegionLayer final : public SemanticLayer {
  public:
   explicit RegionLayer(const GridGeometry& g) : g_(g), grid_(g.cellCount(), cost::kFree) {}
 
-  /// Adds the mark or replaces the one with its id; throws std::invalid_argument for a
+  /// Adds the mark or replaces the one with its id; throws lisn::Error for a
   /// degenerate polygon (naming the label and why).
   void setMark(RegionMark mark) {
     if (std::string problem = polygonProblem(mark.polygon); !problem.empty())
-      throw std::invalid_argument("region '" + mark.label + "': " + problem);
+      throw Error("region '" + mark.label + "': " + problem);
     auto it = std::lower_bound(marks_.begin(), marks_.end(), mark.id, [](const RegionMark& m, int id) { return m.id < id; });
     if (it != marks_.end() && it->id == mark.id) *it = std::move(mark);
     else marks_.insert(it, std::move(mark));
@@ -404,13 +426,13 @@ struct CostmapUpdateStats {
 /// The master costmap and its layers.
 class LayeredCostmap {
  public:
-  /// Throws std::invalid_argument for a bad geometry or inflation parameters.
+  /// Throws lisn::Error for a bad geometry or inflation parameters.
   LayeredCostmap(const GridGeometry& g, const StaticGeometry& scene, InflationParams inflation = {},
                  ObstacleParams obstacle = {})
       : g_(checked(g)), inflation_(inflation), obstacle_params_(obstacle), social_(g_), regions_(g_) {
     if (!(inflation.inscribed_radius >= 0.0 && inflation.inflation_radius >= inflation.inscribed_radius &&
           inflation.cost_scaling_factor >= 0.0))
-      throw std::invalid_argument("inflation needs 0 <= inscribed_radius <= inflation_radius and cost_scaling_factor >= 0");
+      throw Error("inflation needs 0 <= inscribed_radius <= inflation_radius and cost_scaling_factor >= 0");
     const std::size_t n = g_.cellCount();
     static_.assign(n, cost::kFree);
     obstacle_.assign(n, cost::kFree);
@@ -558,8 +580,8 @@ class LayeredCostmap {
 
   static const GridGeometry& checked(const GridGeometry& g) {
     if (!(g.resolution > 0.0) || !std::isfinite(g.resolution) || g.width <= 0 || g.height <= 0 || !allFinite(g.origin))
-      throw std::invalid_argument("costmap geometry needs resolution > 0 and width, height >= 1");
-    if (g.cellCount() > (std::size_t{1} << 28)) throw std::invalid_argument("costmap larger than 2^28 cells");
+      throw Error("costmap geometry needs resolution > 0 and width, height >= 1");
+    if (g.cellCount() > (std::size_t{1} << 28)) throw Error("costmap larger than 2^28 cells");
     return g;
   }
 

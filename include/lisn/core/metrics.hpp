@@ -10,6 +10,7 @@
 /// polygon — throws MetricsError saying what and where. A metric that does not apply (no
 /// subject rules, or none of their subjects present) is std::nullopt, reported "n/a".
 
+#include "lisn/core/error.hpp"
 #include "lisn/core/geometry.hpp"
 #include "lisn/core/polygon.hpp"
 
@@ -32,9 +33,9 @@
 
 namespace lisn {
 
-class MetricsError : public std::invalid_argument {
+class MetricsError : public Error {
  public:
-  using std::invalid_argument::invalid_argument;
+  using Error::Error;
 };
 
 /// One person's trajectory, sampled at the record's times.

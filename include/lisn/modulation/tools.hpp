@@ -36,7 +36,9 @@ struct SafetyEnvelope {
   double max_weight_step = 5.0;   ///< sfm_*_weight may change by at most this per update
   double hw_max_linear = 2.0;     ///< the robot's |v| limit, m/s: max_lin_vel is capped to it
   double hw_max_angular = 4.0;    ///< the robot's |ω| limit, rad/s: max_rot_vel is capped to it
-  double d_min_lo = 0.5, d_max_hi = 6.0;  ///< the follow band's bounds, m
+  /// The follow band's bounds, m; d_max_hi is held to SocialEntityLimits::kMaxBandDistance
+  /// (what the costmap accepts) whatever it is set to.
+  double d_min_lo = 0.5, d_max_hi = SocialEntityLimits::kMaxBandDistance;
 };
 
 /// What one call did.
@@ -57,8 +59,9 @@ class ToolDispatcher {
   /// Runs `call`, adding what it sets to `m` and a record to m.calls.
   ToolOutcome dispatch(const ToolCall& call, Modulation& m, PerceptionTools* perception);
 
-  /// The tools as an OpenAI `tools` array (JSON text).
-  static std::string schemasJson();
+  /// The tools as an OpenAI `tools` array (JSON text), their ranges from the controller's
+  /// parameter specs, the social-entity limits and `envelope`: what the dispatcher accepts.
+  static std::string schemasJson(const SafetyEnvelope& envelope = {});
   /// The tool names, in schema order.
   static std::vector<std::string> toolNames();
   [[nodiscard]] const SafetyEnvelope& envelope() const { return envelope_; }

@@ -47,7 +47,7 @@ struct VlmConfig {
   SafetyEnvelope envelope{};
 };
 
-/// Throws std::invalid_argument naming the field when the config cannot work (no endpoint, a
+/// Throws lisn::Error naming the field when the config cannot work (no endpoint, a
 /// URL that is not http(s), no model, a missing key variable, bad numbers).
 void validateVlmConfig(const VlmConfig& config);
 

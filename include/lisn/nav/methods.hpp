@@ -43,11 +43,15 @@ struct Method {
   std::string name;
   std::string description;  ///< one line, for `lisn_bench --list`
   std::function<std::unique_ptr<FastLoop>()> make_fast_loop;
-  /// Empty: no slow loop (the ablation). May throw std::invalid_argument for a backend it
+  /// Empty: no slow loop (the ablation). May throw lisn::Error for a backend it
   /// does not support.
   std::function<std::unique_ptr<Modulator>(const ModulatorBackend&)> make_modulator;
   SlowLoopTrigger trigger = SlowLoopTrigger::kPeriodic;
   double default_latency_s = 7.09;  ///< the paper's Table III
+  double modulation_period_s = 10.0; ///< kPeriodic: the slow loop's period (the paper's 10 s)
+  /// The fast loop is handed the scenario's goal, as when the task gives it: for a slow loop
+  /// that sets no goal of its own. (Without a slow loop it always is: the ablation.)
+  bool handed_goal = false;
   bool numbered_candidates = false; ///< VLM-Nav: the view shows numbered rays (Observation::candidates)
   [[nodiscard]] bool hasSlowLoop() const { return static_cast<bool>(make_modulator); }
 };
@@ -59,10 +63,10 @@ class MethodRegistry {
   /// A registry with the four built-ins.
   MethodRegistry();
 
-  /// Throws std::invalid_argument for an empty or taken name, or no fast loop.
+  /// Throws lisn::Error for an empty or taken name, or no fast loop.
   void add(Method method);
   [[nodiscard]] const Method* find(std::string_view name) const;
-  /// Throws std::invalid_argument naming the registered methods.
+  /// Throws lisn::Error naming the registered methods.
   [[nodiscard]] const Method& at(std::string_view name) const;
   [[nodiscard]] std::vector<std::string> names() const;
 

@@ -52,7 +52,7 @@ struct ModulationEvent {
 
 class Navigator {
  public:
-  /// Throws std::invalid_argument for a bad grid or inflation (LayeredCostmap's checks) or a
+  /// Throws lisn::Error for a bad grid or inflation (LayeredCostmap's checks) or a
   /// null fast loop.
   Navigator(const GridGeometry& grid, const StaticGeometry& static_map, std::unique_ptr<FastLoop> loop,
             NavigatorConfig config = {});

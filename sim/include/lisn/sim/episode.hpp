@@ -39,7 +39,7 @@ struct EpisodeConfig {
   WorldConfig world{};
   /// The method, by its name in MethodRegistry::global(): its fast loop, when its slow loop is
   /// asked, whether the view shows VLM-Nav's numbered rays. runEpisode throws
-  /// std::invalid_argument for an unknown name.
+  /// lisn::Error for an unknown name.
   std::string method = "modulator";
   Clock clock = Clock::kLockstep;
   double control_period_s = 0.1;      ///< fast loop
@@ -60,7 +60,7 @@ struct EpisodeConfig {
   CameraSpec camera{};                    ///< the view rendered for each slow-loop request
   /// A Renderer of the task's own Scene object to reuse (building one rasterises the floor,
   /// which is costly); one is built for the episode when unset. It may be shared by episodes
-  /// running at once. runEpisode throws std::invalid_argument when it draws another Scene.
+  /// running at once. runEpisode throws lisn::Error when it draws another Scene.
   const Renderer* renderer = nullptr;
   PerceptionNoise perception_noise{};
   bool encode_view = false;               ///< also JPEG-encode the view (a VLM needs it; rules do not)

@@ -20,7 +20,7 @@ struct Rgb {
   bool operator==(const Rgb&) const = default;
 };
 
-/// Parses "#rrggbb"; throws std::invalid_argument naming the text otherwise.
+/// Parses "#rrggbb"; throws lisn::Error naming the text otherwise.
 Rgb parseColor(std::string_view hex);
 /// `c` scaled by `factor` (0–1+), clamped.
 Rgb shade(Rgb c, double factor);

@@ -6,6 +6,7 @@
 /// starts inside walls and objects are errors naming the file, the JSON pointer, the value
 /// and what was expected.
 
+#include "lisn/core/error.hpp"
 #include "lisn/sim/scene.hpp"
 
 #include <filesystem>
@@ -14,9 +15,9 @@
 
 namespace lisn::sim {
 
-class TaskError : public std::runtime_error {
+class TaskError : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  using Error::Error;
 };
 
 /// Loads a scene file. Throws TaskError.
@@ -25,9 +26,9 @@ Scene loadScene(const std::filesystem::path& file);
 /// Loads a task file and the scene it names (relative to the task file). Throws TaskError.
 Task loadTask(const std::filesystem::path& file);
 
-/// The directory of the task files shipped with LISN (the source tree's tasks/ for a build
-/// tree, <prefix>/share/lisn/tasks when installed), or the LISN_TASKS_DIR environment
-/// variable when set.
+/// The directory of the task files shipped with LISN: lisn::tasksDir() (lisn/modulation/data_dir.hpp
+/// says the search: $LISN_TASKS_DIR, the program's own install prefix, the source tree, the
+/// configured install directory).
 std::filesystem::path defaultTasksDir();
 
 /// The five LISN tasks in the paper's order.

@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: Apache-2.0
+// lisn_bench's whole command line: run, merge, --list, --help, with its exit codes.
+#include "lisn/nav/methods.hpp"
+#include "lisn/sim/bench.hpp"
+#include "lisn/sim/results.hpp"
+#include "lisn/sim/task_loader.hpp"
+
+#include <cstdio>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lisn::sim {
+namespace {
+
+int runMerge(const std::vector<std::string>& args) {
+  std::vector<std::string> dirs;
+  std::optional<std::string> out;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--out") {
+      if (i + 1 >= args.size()) throw UsageError("--out needs a directory");
+      out = args[++i];
+    } else {
+      dirs.push_back(args[i]);
+    }
+  }
+  if (dirs.empty() || !out) throw UsageError("usage: lisn_bench merge DIR... --out DIR");
+  const std::size_t n = mergeBenchOutputs(dirs, *out);
+  std::printf("merged %zu episodes from %zu directories into %s\n", n, dirs.size(), out->c_str());
+  return 0;
+}
+
+void printList() {
+  std::printf("tasks (in %s):\n", defaultTasksDir().c_str());
+  for (const char* t : kLisnTasks) {
+    const Task task = findTask(t);
+    std::printf("  %-17s %-26s %zu scenarios × %d repeats  \"%s\"\n", t, task.title.c_str(), task.scenarios.size(), task.repeats,
+                task.instruction.c_str());
+  }
+  std::printf("methods:\n");
+  const MethodRegistry& methods = MethodRegistry::global();
+  for (const std::string& name : methods.names()) std::printf("  %-16s %s\n", name.c_str(), methods.at(name).description.c_str());
+  std::printf("backends (for every method with a slow loop):\n"
+              "  rules            offline rule-based deciders (deterministic; the default)\n"
+              "  vlm              a model behind an OpenAI-compatible endpoint (--endpoint, --model)\n"
+              "  replay           a --record of a vlm run, served back offline (--replay FILE)\n");
+}
+
+int run(const std::vector<std::string>& args) {
+  const BenchOptions o = parseBenchArgs(args);
+  const BenchTasks tasks = loadBenchTasks(o);
+  BenchRun run;
+  try {
+    run = runBench(o, tasks);
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "lisn_bench: runtime failure: %s\n", e.what());
+    return 3;
+  }
+  printBenchTables(o, run);
+  if (o.out) {
+    writeBenchOutputs(*o.out, o, run);
+    std::printf("wrote %s/results.json, summary.csv, timing.json, trajectories/, plots/ (and a <task>_overview.svg each)\n",
+                o.out->c_str());
+  }
+  return run.interrupted ? 3 : 0;
+}
+
+}  // namespace
+
+int benchMain(int argc, char** argv) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  try {
+    if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+      std::fputs(kBenchHelp, stdout);
+      return args.empty() ? 2 : 0;
+    }
+    if (args[0] == "merge") return runMerge({args.begin() + 1, args.end()});
+    if (args[0] == "--list") {
+      printList();
+      return 0;
+    }
+    return run(args);
+  } catch (const Error& e) {  // bad arguments or input: a usage error, a task file, a parameter
+    std::fprintf(stderr, "lisn_bench: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lisn_bench: %s\n", e.what());
+    return 3;
+  }
+}
+
+}  // namespace lisn::sim

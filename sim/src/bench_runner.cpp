@@ -1,0 +1,140 @@
+// SPDX-License-Identifier: Apache-2.0
+// The benchmark runner: the jobs of a run in their fixed order, each episode on a pool of
+// threads, results collected in job order (independent of --jobs and of which thread ran
+// what), a progress line on stderr.
+#include "lisn/nav/methods.hpp"
+#include "lisn/sim/bench.hpp"
+#include "lisn/sim/task_loader.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+namespace lisn::sim {
+namespace {
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void onSigint(int) { g_interrupted = true; }
+
+}  // namespace
+
+std::string BenchJob::baseName() const {
+  return task->name + "_" + method + "_s" + std::to_string(scenario + 1) + "_r" + std::to_string(repeat);
+}
+
+BenchTasks loadBenchTasks(const BenchOptions& o) {
+  BenchTasks out;
+  for (const std::string& t : o.tasks) out.tasks.push_back(findTask(t));
+  const MethodRegistry& methods = MethodRegistry::global();
+  const bool any_slow_loop =
+      std::any_of(o.methods.begin(), o.methods.end(), [&](const std::string& m) { return methods.at(m).hasSlowLoop(); });
+  for (const Task& task : out.tasks) {
+    if (o.scenario && *o.scenario > static_cast<int>(task.scenarios.size()))
+      throw UsageError("--scenario " + std::to_string(*o.scenario) + ": task '" + task.name + "' has scenarios 1.." +
+                       std::to_string(task.scenarios.size()));
+    out.renderers.push_back(any_slow_loop ? std::make_unique<Renderer>(task.scene) : nullptr);
+  }
+  return out;
+}
+
+std::vector<BenchJob> benchJobs(const BenchOptions& o, const BenchTasks& tasks) {
+  std::vector<BenchJob> jobs;
+  for (std::size_t ti = 0; ti < tasks.tasks.size(); ++ti) {
+    const Task& task = tasks.tasks[ti];
+    for (const std::string& m : o.methods) {
+      const bool slow = MethodRegistry::global().at(m).hasSlowLoop();
+      for (std::size_t s = 0; s < task.scenarios.size(); ++s) {
+        if (o.scenario && static_cast<int>(s) + 1 != *o.scenario) continue;
+        for (int r = 0; r < o.repeats.value_or(task.repeats); ++r)
+          jobs.push_back({&task, m, s, r, slow ? tasks.renderers[ti].get() : nullptr});
+      }
+    }
+  }
+  return jobs;
+}
+
+EpisodeResult runBenchJob(const BenchJob& j, const BenchOptions& o) {
+  const Method& method = MethodRegistry::global().at(j.method);
+  EpisodeConfig cfg;
+  cfg.method = j.method;
+  cfg.renderer = j.renderer;
+  cfg.max_time_s = o.max_time;
+  if (o.realtime) cfg.clock = Clock::kRealtime;
+  cfg.keep_views = o.views;
+  cfg.latency.seconds = o.latencyOf(j.method);
+  cfg.modulation_period_s = method.modulation_period_s;
+  if (method.handed_goal) cfg.use_scenario_goal = true;
+  std::unique_ptr<Modulator> modulator;
+  if (method.hasSlowLoop()) {
+    ModulatorBackend backend{.name = o.backend, .vlm = o.vlm, .recording = o.recording};
+    backend.vlm.vlm_nav = cfg.vlm_nav_candidates;
+    modulator = method.make_modulator(backend);
+    if (o.backend != "rules") {  // a model reads the view; its latency may be the measured one
+      cfg.encode_view = true;
+      cfg.latency.use_measured = o.measured_latency;
+    }
+  }
+  return runEpisode(*j.task, j.scenario, j.repeat, o.seed, modulator.get(), cfg);
+}
+
+BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
+  BenchRun run;
+  run.jobs = benchJobs(o, tasks);
+  run.done.resize(run.jobs.size());
+  // Sharding: interleaved, so each shard gets a fair mix; the merge restores the order.
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < run.jobs.size(); ++i)
+    if (static_cast<int>(i % static_cast<std::size_t>(o.shards)) == o.shard) mine.push_back(i);
+
+  g_interrupted = false;
+  const auto previous = std::signal(SIGINT, onSigint);
+  const bool tty = isatty(fileno(stderr));
+  std::atomic<std::size_t> next{0}, finished{0};
+  std::mutex io;
+  std::optional<std::string> failure;
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    for (;;) {
+      if (g_interrupted) return;
+      const std::size_t k = next++;
+      if (k >= mine.size()) return;
+      const BenchJob& j = run.jobs[mine[k]];
+      try {
+        run.done[mine[k]] = runBenchJob(j, o);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(io);
+        failure = j.task->name + " " + j.method + " scenario " + std::to_string(j.scenario + 1) + ": " + e.what();
+        g_interrupted = true;
+        return;
+      }
+      const std::size_t f = ++finished;
+      std::lock_guard<std::mutex> lock(io);
+      if (tty) {
+        const int width = 30, filled = static_cast<int>(width * f / mine.size());
+        std::fprintf(stderr, "\r[%s%s] %zu/%zu episodes", std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                     std::string(static_cast<std::size_t>(width - filled), ' ').c_str(), f, mine.size());
+      } else {
+        std::fprintf(stderr, "[%zu/%zu] %s %s scenario %zu repeat %d: %s\n", f, mine.size(), j.task->name.c_str(), j.method.c_str(),
+                     j.scenario + 1, j.repeat, run.done[mine[k]]->metrics.success ? "success" : "failure");
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 0; i < std::min<int>(o.jobs, static_cast<int>(std::max<std::size_t>(1, mine.size()))); ++i) pool.emplace_back(worker);
+  for (auto& t : pool) t.join();
+  std::signal(SIGINT, previous);
+  if (tty) std::fputc('\n', stderr);
+  run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (failure) throw std::runtime_error(*failure);
+  run.interrupted = g_interrupted;
+  return run;
+}
+
+}  // namespace lisn::sim

@@ -1,0 +1,194 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "bench_summary.hpp"
+
+#include "lisn/nav/methods.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace lisn::sim {
+namespace {
+
+Json meanJson(const MeanSummary& m) {
+  return {{"n", m.n}, {"mean", nullable(m.mean)}, {"sd", nullable(m.sd)}, {"ci95", nullable(m.ci95)}};
+}
+
+std::string fmtRate(const RateSummary& r) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%5.1f [%3.0f,%3.0f]", 100 * r.rate, 100 * r.ci_low, 100 * r.ci_high);
+  return b;
+}
+std::string fmtMean(const MeanSummary& m) {
+  if (!m.mean) return "n/a";
+  char b[64];
+  if (m.ci95) std::snprintf(b, sizeof b, "%6.2f ± %.2f", *m.mean, *m.ci95);
+  else std::snprintf(b, sizeof b, "%6.2f", *m.mean);
+  return b;
+}
+
+}  // namespace
+
+Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& backend) {
+  const EpisodeMetrics& m = r.metrics;
+  Json e;
+  e["task"] = job.task->name;
+  e["method"] = job.method;
+  e["backend"] = job.method == "sfm" ? "none" : backend;
+  e["scenario"] = r.scenario;
+  e["scenario_name"] = r.scenario_name;
+  e["repeat"] = r.repeat;
+  e["seed"] = r.seed;
+  e["episode_seed"] = r.episode_seed;
+  e["success"] = m.success;
+  e["failure"] = m.failure;
+  e["end_reason"] = r.end_reason;
+  e["collisions"] = m.collisions;
+  e["path_smoothness"] = m.path_smoothness;
+  e["subject_score"] = nullable(m.subject_score);
+  e["region_score"] = nullable(m.region_score);
+  e["time_to_goal_s"] = nullable(m.time_to_goal_s);
+  e["path_length_m"] = m.path_length_m;
+  e["min_person_distance_m"] = nullable(m.min_person_distance_m);
+  e["avg_person_distance_m"] = nullable(m.avg_person_distance_m);
+  e["time_not_moving_s"] = m.time_not_moving_s;
+  e["avg_speed_mps"] = m.avg_speed;
+  e["sim_time_s"] = r.sim_time_s;
+  e["modulations"] = r.modulations.size();
+  return e;
+}
+
+Json episodeRows(const BenchRun& run, const std::string& backend) {
+  Json episodes = Json::array();
+  for (std::size_t i = 0; i < run.jobs.size(); ++i) {
+    if (!run.done[i]) continue;
+    Json row = episodeRow(run.jobs[i], *run.done[i], backend);
+    row["order"] = i;
+    episodes.push_back(row);
+  }
+  return episodes;
+}
+
+std::vector<Summary> summarise(const Json& episodes) {
+  std::map<std::pair<std::string, std::string>, std::vector<const Json*>> groups;
+  std::vector<std::pair<std::string, std::string>> order;
+  for (const Json& e : episodes) {
+    const auto key = std::make_pair(e["task"].get<std::string>(), e["method"].get<std::string>());
+    if (!groups.count(key)) order.push_back(key);
+    groups[key].push_back(&e);
+  }
+  std::vector<Summary> out;
+  for (const auto& key : order) {
+    const auto& rows = groups[key];
+    Summary s;
+    s.task = key.first;
+    s.method = key.second;
+    s.n = rows.size();
+    std::size_t ok = 0, hit = 0;
+    std::vector<std::optional<double>> sm, su, re, tg, pl, mp;
+    for (const Json* e : rows) {
+      ok += (*e)["success"].get<bool>();
+      hit += (*e)["collisions"].get<int>() > 0;
+      auto opt = [&](const char* k) { return (*e)[k].is_null() ? std::optional<double>() : std::optional<double>((*e)[k].get<double>()); };
+      sm.push_back(opt("path_smoothness"));
+      su.push_back(opt("subject_score"));
+      re.push_back(opt("region_score"));
+      tg.push_back(opt("time_to_goal_s"));
+      pl.push_back(opt("path_length_m"));
+      mp.push_back(opt("min_person_distance_m"));
+    }
+    s.success = summarizeRate(ok, s.n);
+    s.collision = summarizeRate(hit, s.n);
+    s.smoothness = summarizeMean(sm);
+    s.subject = summarizeMean(su);
+    s.region = summarizeMean(re);
+    s.time_to_goal = summarizeMean(tg);
+    s.path_length = summarizeMean(pl);
+    s.min_person = summarizeMean(mp);
+    out.push_back(s);
+  }
+  return out;
+}
+
+Json summaryJson(const std::vector<Summary>& rows) {
+  Json out = Json::array();
+  for (const Summary& s : rows) {
+    out.push_back({{"task", s.task}, {"method", s.method}, {"n", s.n},
+                   {"success_rate", s.success.rate}, {"success_ci95", {s.success.ci_low, s.success.ci_high}},
+                   {"collision_rate", s.collision.rate}, {"collision_ci95", {s.collision.ci_low, s.collision.ci_high}},
+                   {"path_smoothness", meanJson(s.smoothness)}, {"subject_score", meanJson(s.subject)},
+                   {"region_score", meanJson(s.region)}, {"time_to_goal_s", meanJson(s.time_to_goal)},
+                   {"path_length_m", meanJson(s.path_length)}, {"min_person_distance_m", meanJson(s.min_person)}});
+  }
+  return out;
+}
+
+void printTable(const std::vector<Summary>& rows, const std::map<std::string, std::string>& titles) {
+  std::string task;
+  for (const Summary& s : rows) {
+    if (s.task != task) {
+      task = s.task;
+      std::printf("\n%s (%s)\n", titles.at(task).c_str(), task.c_str());
+      std::printf("  %-15s %3s  %-16s %-16s %-16s %-16s %-16s\n", "method", "n", "success % [95%]", "collision %", "smoothness↓",
+                  "subject score", "region score");
+    }
+    std::printf("  %-15s %3zu  %-16s %-16s %-16s %-16s %-16s\n", s.method.c_str(), s.n, fmtRate(s.success).c_str(),
+                fmtRate(s.collision).c_str(), fmtMean(s.smoothness).c_str(), fmtMean(s.subject).c_str(), fmtMean(s.region).c_str());
+  }
+}
+
+void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& rows) {
+  std::ostringstream out;
+  out << "task,method,n,success_rate,success_ci_low,success_ci_high,collision_rate,collision_ci_low,collision_ci_high,"
+         "path_smoothness_mean,path_smoothness_ci95,subject_score_mean,subject_score_ci95,region_score_mean,region_score_ci95\n";
+  auto o = [](const std::optional<double>& v) {
+    std::ostringstream s;
+    if (v) s << *v;
+    return s.str();
+  };
+  for (const Summary& s : rows)
+    out << s.task << "," << s.method << "," << s.n << "," << s.success.rate << "," << s.success.ci_low << "," << s.success.ci_high
+        << "," << s.collision.rate << "," << s.collision.ci_low << "," << s.collision.ci_high << "," << o(s.smoothness.mean) << ","
+        << o(s.smoothness.ci95) << "," << o(s.subject.mean) << "," << o(s.subject.ci95) << "," << o(s.region.mean) << ","
+        << o(s.region.ci95) << "\n";
+  writeFileAtomically(file, out.str());
+}
+
+void printBenchTables(const BenchOptions& o, const BenchRun& run) {
+  std::map<std::string, std::string> titles;
+  std::map<std::string, std::vector<double>> step_means, step_p99s, slow_measured;
+  for (std::size_t i = 0; i < run.jobs.size(); ++i) {
+    if (!run.done[i]) continue;
+    const BenchJob& job = run.jobs[i];
+    const EpisodeTiming& timing = run.done[i]->timing;
+    titles[job.task->name] = job.task->title;
+    step_means[job.method].push_back(timing.control_step_mean_us);
+    step_p99s[job.method].push_back(timing.control_step_p99_us);
+    for (double l : timing.slow_loop_latency_s) slow_measured[job.method].push_back(l);
+  }
+  const Json episodes = episodeRows(run, o.backend);
+  printTable(summarise(episodes), titles);
+  std::printf("\nLatency (Table III)\n  %-15s %-26s %-24s\n", "method", "slow loop", "fast loop step (measured)");
+  for (const std::string& m : o.methods) {
+    const bool slow_loop = MethodRegistry::global().at(m).hasSlowLoop();
+    double mean = 0, p99 = 0;
+    for (double v : step_means[m]) mean += v / static_cast<double>(step_means[m].size());
+    for (double v : step_p99s[m]) p99 = std::max(p99, v);
+    char slow_s[64];
+    if (const auto& real = slow_measured[m]; !real.empty()) {  // real calls: their measured mean
+      double sum = 0;
+      for (double l : real) sum += l;
+      std::snprintf(slow_s, sizeof slow_s, "%.2f s (measured, %zu calls)", sum / static_cast<double>(real.size()), real.size());
+    } else if (slow_loop) {
+      std::snprintf(slow_s, sizeof slow_s, "%.2f s (latency model)", o.latencyOf(m));
+    } else {
+      std::snprintf(slow_s, sizeof slow_s, "none");
+    }
+    std::printf("  %-15s %-26s mean %.1f us, p99 %.1f us\n", m.c_str(), slow_s, mean, p99);
+  }
+  std::printf("\n%zu episodes in %.1f s wall (%d jobs)%s\n", episodes.size(), run.wall_s, o.jobs,
+              run.interrupted ? " — interrupted: what finished is reported" : "");
+}
+
+}  // namespace lisn::sim

@@ -1,0 +1,167 @@
+// SPDX-License-Identifier: Apache-2.0
+// The files of a run: results.json, summary.csv, timing.json, trajectories, plots, views.
+#include "lisn/sim/results.hpp"
+
+#include "bench_summary.hpp"
+#include "json_io.hpp"
+#include "lisn/nav/methods.hpp"
+#include "lisn/sim/plots.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace lisn::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kVersion = LISN_VERSION;
+
+// The configuration that decides the results: the same for every shard, so shards merge into
+// the unsharded bytes. The rates are those the episodes ran at.
+Json configJson(const BenchOptions& o) {
+  Json cfg;
+  cfg["tasks"] = o.tasks;
+  cfg["methods"] = o.methods;
+  cfg["backend"] = o.backend;
+  cfg["scenario"] = o.scenario ? Json(*o.scenario) : Json(nullptr);
+  cfg["repeats"] = o.repeats ? Json(*o.repeats) : Json(nullptr);
+  cfg["seed"] = o.seed;
+  Json lat;
+  for (const std::string& m : o.methods)
+    if (MethodRegistry::global().at(m).hasSlowLoop()) lat[m] = o.latencyOf(m);
+  cfg["latency_s"] = lat;
+  cfg["max_time_s"] = o.max_time ? Json(*o.max_time) : Json(nullptr);
+  const EpisodeConfig episode;  // what runBenchJob starts from
+  auto hz = [](double period_s) { return std::lround(1.0 / period_s); };
+  cfg["rates_hz"] = {{"physics", hz(episode.world.physics_dt_s)}, {"lidar", hz(episode.lidar_period_s)},
+                     {"control", hz(episode.control_period_s)}, {"record", hz(episode.record_period_s)}};
+  return cfg;
+}
+
+Json resultsJson(const Json& config, const Json& episodes, const std::vector<Summary>& rows) {
+  Json result;
+  result["version"] = kVersion;
+  result["config"] = config;
+  result["episodes"] = episodes;
+  result["summary"] = summaryJson(rows);
+  return result;
+}
+
+std::string trajectoryJsonl(const EpisodeRecord& rec) {
+  std::string out;
+  for (std::size_t k = 0; k < rec.t.size(); ++k) {
+    Json line{{"t", rec.t[k]}, {"x", rec.robot[k].position.x()}, {"y", rec.robot[k].position.y()}, {"yaw", rec.robot[k].yaw},
+              {"v", rec.linear_velocity[k]}};
+    Json people = Json::object();
+    for (const PersonTrack& p : rec.people) people[p.name] = {p.positions[k].x(), p.positions[k].y()};
+    line["people"] = people;
+    out += line.dump() + "\n";
+  }
+  return out;
+}
+
+std::string slowLoopJsonl(const std::vector<ModulationEvent>& events) {
+  std::string out;
+  for (const ModulationEvent& ev : events) out += Json(ev).dump() + "\n";
+  return out;
+}
+
+void createDirectories(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error("cannot create the directory " + dir.string() + ": " + ec.message());
+}
+
+}  // namespace
+
+void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRun& run) {
+  createDirectories(dir / "trajectories");
+  createDirectories(dir / "plots");
+  const Json episodes = episodeRows(run, o.backend);
+  const auto rows = summarise(episodes);
+  writeFileAtomically(dir / "results.json", resultsJson(configJson(o), episodes, rows).dump(1) + "\n");
+  writeCsv(dir / "summary.csv", rows);
+  Json timing{{"wall_s", run.wall_s}, {"jobs", o.jobs}, {"episodes", episodes.size()},
+              {"shard", std::to_string(o.shard + 1) + "/" + std::to_string(o.shards)}};
+  std::map<std::string, std::vector<double>> slow_measured;
+  for (std::size_t i = 0; i < run.jobs.size(); ++i)
+    if (run.done[i])
+      for (double l : run.done[i]->timing.slow_loop_latency_s) slow_measured[run.jobs[i].method].push_back(l);
+  for (const auto& [m, real] : slow_measured) timing["slow_loop_measured_s"][m] = real;
+  writeFileAtomically(dir / "timing.json", timing.dump(1) + "\n");
+
+  std::map<std::string, std::vector<PlottedRun>> by_task;
+  std::map<std::string, const Task*> task_of;
+  for (std::size_t i = 0; i < run.jobs.size(); ++i) {
+    if (!run.done[i]) continue;
+    const BenchJob& job = run.jobs[i];
+    const EpisodeResult& r = *run.done[i];
+    const std::string base = job.baseName();
+    writeFileAtomically(dir / "trajectories" / (base + ".jsonl"), trajectoryJsonl(r.record));
+    writeFileAtomically(dir / "trajectories" / (base + ".slow_loop.jsonl"), slowLoopJsonl(r.modulations));
+    writeFileAtomically(dir / "plots" / (base + ".svg"), episodeSvg(*job.task, r));
+    if (o.views) {
+      const fs::path views = dir / "views" / base;
+      createDirectories(views);
+      for (const RequestView& v : r.views) {
+        char name[32];
+        std::snprintf(name, sizeof name, "t%07.2f.jpg", v.t);
+        writeFileAtomically(views / name, {reinterpret_cast<const char*>(v.jpeg.data()), v.jpeg.size()});
+      }
+    }
+    by_task[job.task->name].push_back({job.method, &r});
+    task_of[job.task->name] = job.task;
+  }
+  for (const auto& [name, runs] : by_task)
+    writeFileAtomically(dir / "plots" / (name + "_overview.svg"), overviewSvg(*task_of[name], runs));
+}
+
+std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::path& out) {
+  if (dirs.empty()) throw UsageError("usage: lisn_bench merge DIR... --out DIR");
+  std::vector<Json> episodes;
+  Json config;
+  for (const std::string& d : dirs) {
+    const fs::path file = fs::path(d) / "results.json";
+    std::ifstream in(file);
+    if (!in) throw UsageError(file.string() + " cannot be read");
+    Json r;
+    try {
+      r = Json::parse(in);
+    } catch (const std::exception& e) {
+      throw UsageError(file.string() + " is not valid JSON: " + e.what());
+    }
+    if (!r.is_object() || !r.contains("config") || !r["episodes"].is_array())
+      throw UsageError(file.string() + " is not a lisn_bench results.json (expected an object with \"config\" and an "
+                       "\"episodes\" array)");
+    if (config.is_null()) config = r["config"];
+    else if (config != r["config"])
+      throw UsageError(file.string() + " was run with a different configuration than " + dirs.front() + " and cannot be merged");
+    for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
+      const Json& e = r["episodes"][k];
+      if (!e.is_object() || !e["order"].is_number_integer())
+        throw UsageError(file.string() + " /episodes/" + std::to_string(k) + "/order: expected an integer");
+      episodes.push_back(e);
+    }
+  }
+  std::stable_sort(episodes.begin(), episodes.end(),
+                   [](const Json& a, const Json& b) { return a["order"].get<long>() < b["order"].get<long>(); });
+  Json merged = Json::array();
+  for (const Json& e : episodes) merged.push_back(e);
+  createDirectories(out);
+  std::vector<Summary> rows;
+  try {
+    rows = summarise(merged);
+  } catch (const Json::exception& e) {
+    throw UsageError("the episodes of " + dirs.front() + "… lack a field the summary needs: " + e.what());
+  }
+  writeFileAtomically(out / "results.json", resultsJson(config, merged, rows).dump(1) + "\n");
+  writeCsv(out / "summary.csv", rows);
+  return merged.size();
+}
+
+}  // namespace lisn::sim

@@ -1,0 +1,187 @@
+// SPDX-License-Identifier: Apache-2.0
+// The navigator as a library type: modulations applied at their time with the same
+// validation and notes as always, the follow band, the fast loops' own goals, the method
+// registry, the one error type, and the tool schemas generated from the specs they enforce.
+#include "lisn/modulation/tools.hpp"
+#include "lisn/nav/candidate_scorer.hpp"
+#include "lisn/nav/methods.hpp"
+#include "lisn/nav/navigator.hpp"
+#include "lisn/nav/social_force_loop.hpp"
+#include "lisn/nav/waypoint_tracker.hpp"
+#include "lisn/sim/task_loader.hpp"
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+
+using Catch::Matchers::Contains;
+using lisn::Vec2;
+
+namespace {
+
+// A 10 m × 10 m room, no obstacles inside.
+lisn::Navigator roomNavigator(std::unique_ptr<lisn::FastLoop> loop = std::make_unique<lisn::SocialForceLoop>()) {
+  lisn::StaticGeometry room;
+  const Vec2 c[4] = {Vec2(0, 0), Vec2(10, 0), Vec2(10, 10), Vec2(0, 10)};
+  for (int i = 0; i < 4; ++i) room.segments.push_back({c[i], c[(i + 1) % 4]});
+  return lisn::Navigator(lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(10.5, 10.5), 0.1), room, std::move(loop));
+}
+
+lisn::ModulationReply reply(lisn::Modulation m, double requested_at = 0.0) { return {requested_at, std::move(m), std::nullopt}; }
+
+}  // namespace
+
+TEST_CASE("a modulation is applied by the first tick at or after its time, and not before", "[nav]") {
+  auto nav = roomNavigator();
+  lisn::Modulation m;
+  m.params = {{"sfm_people_weight", 3.0}};
+  nav.schedule(reply(m), 1.0);
+  const lisn::RobotState robot{{Vec2(2, 2), 0.0}, 0.0, 0.0};
+  nav.tick({.time_s = 0.9, .robot = robot});
+  CHECK(nav.params().sfm_people_weight == 8.0);  // the default: not yet
+  CHECK(nav.pendingModulations() == 1);
+  nav.tick({.time_s = 1.0, .robot = robot});
+  CHECK(nav.params().sfm_people_weight == 3.0);
+  CHECK(nav.pendingModulations() == 0);
+  REQUIRE(nav.events().size() == 1);
+  CHECK(nav.events()[0].applied_at_s == 1.0);
+  CHECK(nav.events()[0].summary == "sfm_people_weight=3");
+}
+
+TEST_CASE("what the navigator refuses becomes a note, and the rest is applied", "[nav]") {
+  auto nav = roomNavigator();
+  lisn::Modulation m;
+  m.params = {{"max_lin_vel", 99.0}, {"sfm_goal_weight", 2.0}};           // 99 is out of [0, 10]
+  m.entities.push_back({.target_id = 4, .label = "nurse"});                  // not tracked
+  m.entities.push_back({.target_id = 5, .label = "doctor", .cost_value = 300});  // out of [0, 254]
+  m.entities.push_back({.target_id = 6, .label = "visitor"});
+  m.regions.push_back({.label = "sliver", .polygon = {Vec2(1, 1), Vec2(2, 2)}});  // two points: no polygon
+  const lisn::TrackedObject tracks[] = {{5, Vec2(5, 5)}, {6, Vec2(6, 6)}};
+  const lisn::ModulationEvent& e = nav.apply(reply(m), {.robot = {{Vec2(2, 2), 0.0}, 0.0, 0.0}, .tracks = tracks});
+  CHECK(e.summary == "sfm_goal_weight=2 entity:visitor#6");
+  REQUIRE(e.notes.size() == 4);
+  CHECK_THAT(e.notes[0], Contains("max_lin_vel"));
+  CHECK(e.notes[1] == "entity 'nurse': no person or object has id 4");
+  CHECK_THAT(e.notes[2], Contains("cost_value"));
+  CHECK_THAT(e.notes[3], Contains("region 'sliver'"));
+  CHECK(nav.params().max_lin_vel == 2.0);  // unchanged
+  CHECK(nav.costmap().social().size() == 1);
+}
+
+TEST_CASE("a follow target is held inside its band, approached to its middle, faced", "[nav]") {
+  auto nav = roomNavigator();
+  lisn::Modulation m;
+  m.follow = lisn::FollowTarget{.target_id = 3, .label = "doctor", .band = {.d_min = 1.0, .d_max = 2.0}};
+  const lisn::TrackedObject far_away[] = {{3, Vec2(8, 2)}};
+  const lisn::TrackedPerson people[] = {{3, Vec2(8, 2), Vec2::Zero()}};
+  const lisn::RobotState robot{{Vec2(2, 2), lisn::kPi / 2}, 0.0, 0.0};
+  nav.schedule(reply(m), 0.0);
+  const auto cmd = nav.tick({.time_s = 0.0, .robot = robot, .people = people, .tracks = far_away});
+  // 6 m away: the plan goes to the band's middle, 1.5 m short of her on the robot's side.
+  CHECK(cmd.replanned);
+  REQUIRE(nav.plan().ok());
+  CHECK((nav.plan().path.back() - Vec2(6.5, 2)).norm() < 0.1);
+  CHECK(nav.costmap().social().entity(3) != nullptr);  // her band on the costmap
+  CHECK(nav.costmap().social().entity(3)->band.has_value());
+  REQUIRE(nav.followTarget().has_value());
+  CHECK(nav.followTarget()->band.d_max == 2.0);
+}
+
+TEST_CASE("VLM-Nav's tracker clips a chosen ray to the free floor the scan shows", "[nav]") {
+  const lisn::WaypointTracker tracker;
+  const Vec2 wall_hits[] = {Vec2(3, 0.1), Vec2(3, -0.1)};  // a return 3 m ahead, on the ray
+  const lisn::NavInput in{.robot = {{Vec2(0, 0), 0.0}, 0.0, 0.0}, .scan = {Vec2(0, 0), wall_hits, 30.0, 0.0}};
+  const auto [goal, word] = tracker.takeGoal({Vec2(5, 0), std::nullopt}, in, 0.3);
+  CHECK(word == "waypoint");
+  CHECK_THAT(goal.position.x(), Catch::Matchers::WithinAbs(3.0 - 0.3 - 0.1, 1e-12));  // the return less radius and 0.1 m
+  CHECK(goal.position.y() == 0.0);
+  const auto [turn, turn_word] = tracker.takeGoal({Vec2(0, 0), 3.14}, in, 0.3);  // "turn around": a heading, kept
+  CHECK(turn_word == "goal");
+  CHECK(turn.yaw == 3.14);
+}
+
+TEST_CASE("the waypoint tracker reports arrival, and the navigator then drops the goal", "[nav]") {
+  auto nav = roomNavigator(std::make_unique<lisn::WaypointTracker>());
+  nav.setGoal({Vec2(2.05, 2.0), std::nullopt});
+  const auto cmd = nav.tick({.time_s = 0.0, .robot = {{Vec2(2, 2), 0.0}, 0.0, 0.0}});
+  CHECK(cmd.arrived);
+  CHECK(!nav.goal().has_value());
+}
+
+TEST_CASE("the method registry: the four built-ins, a user's own, clear errors", "[nav]") {
+  lisn::MethodRegistry registry;
+  CHECK(registry.names() == std::vector<std::string>{"modulator", "vlm_nav", "vlm_social_nav", "sfm"});
+  CHECK(registry.at("vlm_nav").default_latency_s == 9.07);
+  CHECK(registry.at("vlm_social_nav").default_latency_s == 1.75);
+  CHECK(registry.at("modulator").trigger == lisn::SlowLoopTrigger::kPeriodic);
+  CHECK(!registry.at("sfm").hasSlowLoop());
+  CHECK(registry.at("modulator").make_modulator({})->name() == "rules");
+  CHECK(dynamic_cast<lisn::CandidateScorer*>(registry.at("vlm_social_nav").make_fast_loop().get()) != nullptr);
+  CHECK_THROWS_WITH(registry.at("modulator").make_modulator({.name = "telepathy"}), Contains("unknown backend 'telepathy'"));
+  registry.add({.name = "mine", .make_fast_loop = [] { return std::make_unique<lisn::SocialForceLoop>(); }});
+  CHECK(registry.find("mine") != nullptr);
+  CHECK_THROWS_WITH(registry.add({.name = "mine", .make_fast_loop = [] { return std::make_unique<lisn::SocialForceLoop>(); }}),
+                    Contains("registered already"));
+  CHECK_THROWS_WITH(registry.add({.name = "no_loop"}), Contains("needs a fast loop"));
+  CHECK_THROWS_WITH(registry.at("nope"), Contains("unknown method 'nope' (methods: modulator, vlm_nav, vlm_social_nav, sfm, mine)"));
+}
+
+TEST_CASE("one catch block takes every LISN error", "[nav][errors]") {
+  auto kind = [](auto&& f) -> std::string {
+    try {
+      f();
+    } catch (const lisn::Error& e) {
+      return e.what();
+    }
+    return "nothing thrown";
+  };
+  CHECK_THAT(kind([] { lisn::ControllerParams p; lisn::setParam(p, "max_lin_vel", -1.0); }), Contains("max_lin_vel"));
+  CHECK_THAT(kind([] { (void)lisn::sim::findTask("/nonexistent/task.json"); }), Contains("/nonexistent/task.json"));
+  CHECK_THAT(kind([] { (void)lisn::MethodRegistry::global().at("nope"); }), Contains("nope"));
+  CHECK_THAT(kind([] { (void)roomNavigator(nullptr); }), Contains("fast loop"));
+}
+
+TEST_CASE("the tool schemas state the ranges the dispatcher and the costmap enforce", "[nav][tools]") {
+  const auto tools = nlohmann::json::parse(lisn::ToolDispatcher::schemasJson());
+  auto params = [&](const std::string& tool) {
+    for (const auto& t : tools)
+      if (t["function"]["name"] == tool) return t["function"]["parameters"]["properties"];
+    FAIL("no tool " << tool);
+    return nlohmann::json();
+  };
+  // Every parameter the controller takes by name, in its order.
+  std::vector<std::string> names;
+  for (const auto& spec : lisn::kControllerParamSpecs) names.emplace_back(spec.name);
+  CHECK(params("update_sfm_param")["param_name"]["enum"].get<std::vector<std::string>>() == names);
+  // The entity attributes: the costmap's limits.
+  const auto attrs = params("segment_social_entities")["cost_attributes"]["additionalProperties"]["properties"];
+  CHECK(attrs["cost_value"]["maximum"] == lisn::SocialEntityLimits::kMaxCost);
+  CHECK(attrs["inflation_radius"]["maximum"] == lisn::SocialEntityLimits::kMaxInflationRadius);
+  CHECK(attrs["decay_rate"]["maximum"] == lisn::SocialEntityLimits::kMaxDecayRate);
+  // The follow band: its maximum is accepted by the dispatcher and by the costmap (no note),
+  // and beyond it the dispatcher rejects, even with a looser envelope.
+  const double d_max = params("set_follow_target")["d_max"]["maximum"].get<double>();
+  CHECK(d_max == lisn::SocialEntityLimits::kMaxBandDistance);
+  class OnePerson final : public lisn::PerceptionTools {
+   public:
+    std::vector<lisn::PerceivedInstance> segment(std::span<const std::string>) override {
+      lisn::PerceivedInstance p;
+      p.id = 3, p.cls = "doctor", p.name = "Doctor_1", p.is_person = true, p.position = Vec2(5, 5);
+      return {p};
+    }
+    lisn::PerceivedPoints point(std::string_view) override { return {}; }
+  } eyes;
+  lisn::ToolDispatcher loose({.d_max_hi = 6.0});
+  lisn::Modulation m;
+  auto follow = [&](double d) {
+    return loose.dispatch({"c", "set_follow_target", nlohmann::json{{"target", "doctor"}, {"d_max", d}}.dump()}, m, &eyes);
+  };
+  CHECK(!follow(d_max + 0.5).ok);
+  REQUIRE(follow(d_max).ok);
+  auto nav = roomNavigator();
+  const lisn::TrackedObject tracks[] = {{3, Vec2(5, 5)}};
+  const auto& e = nav.apply(reply(m), {.robot = {{Vec2(2, 2), 0.0}, 0.0, 0.0}, .tracks = tracks});
+  CHECK(e.notes.size() == 1);  // only the rejected call's own note
+  CHECK(nav.costmap().social().entity(3) != nullptr);
+}
