@@ -11,6 +11,7 @@
 /// No function returns NaN or inf for finite inputs: singular configurations (coincident
 /// agents, zero interaction vector, an agent on an obstacle point) have documented fallbacks.
 
+#include "lisn/core/follow_band.hpp"
 #include "lisn/core/geometry.hpp"
 
 #include <algorithm>
@@ -72,15 +73,6 @@ struct SfmForces {
   Vec2 desired_direction = Vec2::Zero();  ///< unit vector to the goal, zero without one
 };
 
-/// The LISN paper's follow band: for the designated target at distance d (centre to centre),
-/// F = k_rep·[d_min − d]₊·(−ê) + k_att·[d − d_max]₊·ê, ê the unit vector toward the target.
-/// Defaults are ours (the paper gives none): a band around the subject score's d_opt = 2 m.
-struct FollowBand {
-  double k_rep = 5.0;   ///< repulsion gain inside d_min, 1/s²
-  double k_att = 1.0;   ///< attraction gain beyond d_max, 1/s²
-  double d_min = 1.5;   ///< m, ≥ 0
-  double d_max = 2.5;   ///< m, ≥ d_min
-};
 
 /// The desired force: toward the goal at the desired speed, relaxing over τ.
 /// With a goal farther than goal_radius: factor·(v0·e − v)/τ; otherwise −v/τ (no factor).

@@ -12,6 +12,7 @@
 
 #include "lisn/core/controller_params.hpp"
 #include "lisn/core/geometry.hpp"
+#include "lisn/core/robot_state.hpp"
 #include "lisn/core/sfm.hpp"
 
 #include <algorithm>
@@ -24,19 +25,6 @@
 
 namespace lisn {
 
-/// The robot's state as odometry gives it.
-struct RobotState {
-  Pose2 pose{};                 ///< map frame
-  double linear_velocity = 0.0;   ///< m/s along the heading
-  double angular_velocity = 0.0;  ///< rad/s
-};
-
-/// A person the robot's perception tracks (map frame).
-struct TrackedPerson {
-  int id = 0;
-  Vec2 position = Vec2::Zero();  ///< m
-  Vec2 velocity = Vec2::Zero();  ///< m/s
-};
 
 /// What one control step reads. Spans are not copied: they must outlive the call only.
 struct ControllerInput {

@@ -12,10 +12,11 @@
 /// replay) may compute inside request(); an asynchronous one (a VLM on a worker thread)
 /// returns at once and answers through poll()/wait().
 
-#include "lisn/core/costmap.hpp"
+#include "lisn/core/costmap/cost_values.hpp"
+#include "lisn/core/costmap/region_mode.hpp"
+#include "lisn/core/follow_band.hpp"
 #include "lisn/core/geometry.hpp"
-#include "lisn/core/sfm.hpp"
-#include "lisn/core/sfm_controller.hpp"
+#include "lisn/core/robot_state.hpp"
 
 #include <cstdint>
 #include <memory>
@@ -27,6 +28,8 @@
 #include <vector>
 
 namespace lisn {
+
+struct ControllerParams;  // lisn/core/controller_params.hpp
 
 /// A social-costmap entity on a tracked person or object (by its id in the world).
 struct EntityMark {

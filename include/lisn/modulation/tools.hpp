@@ -18,6 +18,8 @@
 /// `segment_social_entities_from_name` (the reference's name); the `multi_tool_use.parallel`
 /// wrapper of several calls.
 
+#include "lisn/core/controller_params.hpp"
+#include "lisn/core/costmap/social_entity_limits.hpp"
 #include "lisn/modulation/modulator.hpp"
 
 #include <string>
