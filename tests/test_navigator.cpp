@@ -185,3 +185,68 @@ TEST_CASE("the tool schemas state the ranges the dispatcher and the costmap enfo
   CHECK(e.notes.size() == 1);  // only the rejected call's own note
   CHECK(nav.costmap().social().entity(3) != nullptr);
 }
+
+TEST_CASE("people are not walls: their LiDAR returns stay out of the obstacle layer", "[nav][issue16]") {
+  // A person stands in the middle of the room; a scan of 64 returns on her body.
+  const Vec2 her(5, 5);
+  std::vector<Vec2> hits;
+  for (int k = 0; k < 64; ++k) hits.push_back(her + 0.25 * lisn::unitFromAngle(lisn::kTwoPi * k / 64));
+  const lisn::TrackedPerson people[] = {{7, her, Vec2::Zero()}};
+  const lisn::RobotState robot{{Vec2(2, 5), 0.0}, 0.0, 0.0};
+  const lisn::Cell on_her = lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(10.5, 10.5), 0.1).cellOf(her + Vec2(-0.25, 0));
+  auto tracked = roomNavigator();
+  tracked.tick({.time_s = 0.0, .robot = robot, .scan = {Vec2(2, 5), hits, 30.0, 0.0}, .people = people});
+  CHECK(tracked.costmap().obstacleCost(on_her) == lisn::cost::kFree);
+  auto untracked = roomNavigator();  // the same returns, nobody tracked there: an obstacle
+  untracked.tick({.time_s = 0.0, .robot = robot, .scan = {Vec2(2, 5), hits, 30.0, 0.0}});
+  CHECK(untracked.costmap().obstacleCost(on_her) == lisn::cost::kLethal);
+}
+
+TEST_CASE("the follow goal is a free point of the band that sees the target, not one behind a wall", "[nav][issue16]") {
+  // A wall across the room at y = 6 from x = 0 to 8 (a door from 8 to 10); the doctor stands
+  // just beyond it, the robot just below it: the straight-line point is behind the wall.
+  lisn::StaticGeometry room;
+  const Vec2 c[4] = {Vec2(0, 0), Vec2(10, 0), Vec2(10, 10), Vec2(0, 10)};
+  for (int i = 0; i < 4; ++i) room.segments.push_back({c[i], c[(i + 1) % 4]});
+  room.segments.push_back({Vec2(0, 6), Vec2(8, 6)});
+  lisn::Navigator nav(lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(10.5, 10.5), 0.1), room,
+                      std::make_unique<lisn::SocialForceLoop>());
+  lisn::Modulation m;
+  m.follow = lisn::FollowTarget{.target_id = 3, .label = "doctor", .band = {.d_min = 1.5, .d_max = 2.5}};
+  nav.schedule(reply(m), 0.0);
+  const lisn::TrackedObject tracks[] = {{3, Vec2(4, 7)}};
+  const lisn::TrackedPerson people[] = {{3, Vec2(4, 7), Vec2::Zero()}};
+  nav.tick({.time_s = 0.0, .robot = {{Vec2(4, 4.5), lisn::kPi / 2}, 0.0, 0.0}, .people = people, .tracks = tracks});
+  REQUIRE(nav.plan().ok());
+  const Vec2 end = nav.plan().path.back();
+  CHECK(end.y() > 6.0);                                 // on her side of the wall
+  CHECK_THAT((end - Vec2(4, 7)).norm(), Catch::Matchers::WithinAbs(2.0, 0.15));  // at the band's middle
+}
+
+TEST_CASE("an avoided region keeps the robot's body out, for the planner and the controller", "[nav][issue16]") {
+  class Recorder final : public lisn::FastLoop {
+   public:
+    std::size_t* points;
+    explicit Recorder(std::size_t* p) : points(p) {}
+    lisn::NavCommand step(const lisn::FastLoopStep& s) override {
+      *points = s.obstacle_points.size();
+      return {};
+    }
+  };
+  std::size_t seen = 0;
+  auto nav = roomNavigator(std::make_unique<Recorder>(&seen));
+  lisn::Modulation m;
+  m.regions.push_back({.label = "zone", .polygon = {Vec2(4, 4), Vec2(6, 4), Vec2(6, 6), Vec2(4, 6)}});
+  const Vec2 scan[] = {Vec2(0, 5)};
+  nav.schedule(reply(m), 0.0);
+  nav.tick({.time_s = 0.0, .robot = {{Vec2(3.5, 5), 0.0}, 0.0, 0.0}, .scan = {Vec2(3.5, 5), scan, 30.0, 0.0}});
+  const auto& g = nav.costmap().geometry();
+  CHECK(nav.costmap().cost(g.cellOf(Vec2(5, 5))) == lisn::cost::kLethal);        // inside
+  CHECK(nav.costmap().cost(g.cellOf(Vec2(3.8, 5))) == lisn::cost::kInscribed);   // 0.2 m out: within the robot's radius
+  CHECK(nav.costmap().cost(g.cellOf(Vec2(3.45, 5))) < lisn::cost::kInscribed);   // 0.55 m out: free to stand on
+  // The controller is given the zone's edges near the robot as obstacle points, besides the
+  // scan's one return: a point every 0.1 m within 0.5 + 0.33 + 1.5 = 2.33 m of (3.5, 5) —
+  // the whole west edge (20), the south edge for x ≤ 5.6 (17 of 4.0, 4.1, …), the north edge
+  // walked from (6, 6) for x ≤ 5.6 (16 of 5.9, 5.8, …, 4.1), none of the east edge (≥ 2.5 m).
+  CHECK(seen == 1 + 20 + 17 + 16);
+}

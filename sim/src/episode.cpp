@@ -290,10 +290,9 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       }
     }
 
-    if (step % lidar_every == 0) {
-      world.scan(scan);
-      nav.addScan({scan.origin.position, scan.points, config.world.lidar.range_m, scan.time_s});
-    }
+    // The navigator marks each scan at its next tick, without the returns on the people it
+    // tracks then (a scan between two ticks is not marked: by default both run at 10 Hz).
+    if (step % lidar_every == 0) world.scan(scan);
 
     if (step % control_every == 0) {
       if (config.clock == Clock::kRealtime && realtime_outstanding) {

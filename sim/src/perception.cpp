@@ -240,9 +240,12 @@ PointAnswer Perception::point(const CameraFrame& frame, std::span<const Pedestri
   a.name = best->name;
   // Candidate pixels: a region's own floor; for people and objects, the bottom pixel of each
   // of their columns — their foot on the floor — whose point is then pulled toward the camera
-  // by kStandOff along the pixel's ray (RoboPoint's "free space in front of" the target).
+  // by kStandOff along the pixel's ray (RoboPoint's "free space in front of" the target): the
+  // robot's radius and a cell, so that the robot ends at the target (0.7 m, with the
+  // controller's tolerance, left it 1.0–1.25 m from a desk's centre), and the goal is on the
+  // floor it can see rather than inside the object, whose far side the LiDAR has not seen.
   const int W = frame.spec.width, H = frame.spec.height;
-  constexpr double kStandOff = 0.7;  // m: the robot's radius and a margin
+  constexpr double kStandOff = 0.4;  // m
   std::vector<std::pair<int, int>> candidates;
   if (best->is_region) {
     for (const MaskRun& run : best->mask)

@@ -2,6 +2,7 @@
 #include "lisn/nav/navigator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,6 +17,7 @@ Navigator::Navigator(const GridGeometry& grid, const StaticGeometry& static_map,
       loop_(std::move(loop)) {
   if (!loop_) throw Error("Navigator needs a fast loop");
   controller_.reserve(config_.reserve_people, config_.reserve_scan_points);
+  obstacle_points_.reserve(config_.reserve_scan_points);
 }
 
 std::optional<Vec2> Navigator::trackedPosition(const NavInput& in, int id) const {
@@ -91,13 +93,17 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
     const int id = known != region_labels_.end() ? static_cast<int>(known - region_labels_.begin()) + 1
                                                  : static_cast<int>(region_labels_.size()) + 1;
     try {
-      costmap_.regions().setMark({.id = id, .label = r.label, .polygon = r.polygon, .mode = r.mode, .cost = r.cost});
+      // An avoided region keeps the robot's body out, not only its centre.
+      const double keep_out = r.mode == RegionMode::kAvoid ? config_.inflation.inscribed_radius : 0.0;
+      costmap_.regions().setMark(
+          {.id = id, .label = r.label, .polygon = r.polygon, .mode = r.mode, .cost = r.cost, .keep_out_m = keep_out});
       if (known == region_labels_.end()) region_labels_.push_back(r.label);
       summary << (r.mode == RegionMode::kAvoid ? "avoid:" : "prefer:") << r.label << " ";
     } catch (const std::invalid_argument& err) {
       ev.notes.push_back(err.what());
     }
   }
+  if (m.replace_regions || !m.regions.empty()) rebuildRegionEdges();
   if (m.velocity_hint) {
     hint_ = VelocityHint{m.velocity_hint->first, m.velocity_hint->second, in.time_s};
     summary << "hint:(" << m.velocity_hint->first << "," << m.velocity_hint->second << ") ";
@@ -113,10 +119,67 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
   return events_.back();
 }
 
-void Navigator::addScan(const ScanInput& scan) {
+void Navigator::addScan(const ScanInput& scan, std::span<const TrackedPerson> people) {
   if (last_scan_stamp_ && *last_scan_stamp_ == scan.stamp_s) return;
   last_scan_stamp_ = scan.stamp_s;
-  costmap_.updateScan(scan.origin, scan.points, scan.range_m);
+  const double reach = controller_.params().people_radius + costmap_.geometry().resolution;
+  costmap_.updateScan(scan.origin, scan.points, scan.range_m, [&](std::size_t k) {
+    for (const TrackedPerson& p : people)
+      if ((scan.points[k] - p.position).squaredNorm() <= reach * reach) return false;
+    return true;
+  });
+}
+
+void Navigator::rebuildRegionEdges() {
+  region_edges_.clear();
+  const double step = costmap_.geometry().resolution;
+  for (const RegionMark& mark : costmap_.regions().marks()) {
+    if (mark.mode != RegionMode::kAvoid || mark.cost < cost::kInscribed) continue;  // a soft avoid is no wall
+    for (std::size_t i = 0; i < mark.polygon.size(); ++i) {
+      const Vec2& a = mark.polygon[i];
+      const Vec2& b = mark.polygon[(i + 1) % mark.polygon.size()];
+      const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step)));
+      for (int k = 0; k < n; ++k) region_edges_.push_back(a + (b - a) * (static_cast<double>(k) / n));
+    }
+  }
+  obstacle_points_.reserve(config_.reserve_scan_points + region_edges_.size());
+}
+
+std::span<const Vec2> Navigator::obstaclePoints(const NavInput& in) {
+  if (region_edges_.empty()) return in.scan.points;
+  // The edges near enough to matter to the controller: its obstacle cut-off, the robot's
+  // reach in its rollout, and a margin.
+  const double reach = controller_.params().max_obstacle_dist + controller_.params().robot_radius + 1.5;
+  obstacle_points_.assign(in.scan.points.begin(), in.scan.points.end());
+  for (const Vec2& e : region_edges_)
+    if ((e - in.robot.pose.position).squaredNorm() <= reach * reach) obstacle_points_.push_back(e);
+  return obstacle_points_;
+}
+
+bool Navigator::seesAcross(const Vec2& a, const Vec2& b) const {
+  bool clear = true;
+  forEachCellOnSegment(costmap_.geometry(), a, b, [&](Cell c) { clear = clear && costmap_.staticCost(c) != cost::kLethal; });
+  return clear;
+}
+
+// The follow goal: the point at `distance` from the target on the line to the robot when it
+// is free and sees the target; otherwise the free point of that circle, seeing the target,
+// nearest to the robot (a wall between them must not put the goal behind it); otherwise the
+// line's point, for the planner to snap.
+Vec2 Navigator::followGoal(const Vec2& target, const Vec2& robot, double distance) const {
+  const Vec2 straight = target + normalizedOr(robot - target, Vec2(1, 0)) * distance;
+  auto usable = [&](const Vec2& p) {
+    const Cell c = costmap_.geometry().cellOf(p);
+    return costmap_.geometry().contains(c) && costmap_.cost(c) < cost::kInscribed && seesAcross(target, p);
+  };
+  if (usable(straight)) return straight;
+  constexpr int kCandidates = 32;
+  std::optional<Vec2> best;
+  for (int k = 0; k < kCandidates; ++k) {
+    const Vec2 p = target + distance * unitFromAngle(kTwoPi * k / kCandidates);
+    if (usable(p) && (!best || (p - robot).squaredNorm() < (*best - robot).squaredNorm())) best = p;
+  }
+  return best.value_or(straight);
 }
 
 TickGoal Navigator::tickGoal(const NavInput& in) const {
@@ -128,15 +191,15 @@ TickGoal Navigator::tickGoal(const NavInput& in) const {
   const Vec2 here = in.robot.pose.position;
   g.follow_id = follow_->target_id;
   g.band = follow_->band;
-  const Vec2 away = here - *at;
   const double d_mid = 0.5 * (follow_->band.d_min + follow_->band.d_max);
-  g.position = away.norm() <= follow_->band.d_max ? here : Vec2(*at + normalizedOr(away, Vec2(1, 0)) * d_mid);
+  const bool in_band = (here - *at).norm() <= follow_->band.d_max && seesAcross(here, *at);
+  g.position = in_band ? here : followGoal(*at, here, d_mid);
   g.yaw = angleOf(*at - here);
   return g;
 }
 
 NavCommand Navigator::tick(const NavInput& in) {
-  addScan(in.scan);
+  addScan(in.scan, in.people);
   while (!pending_.empty() && pending_.front().first <= in.time_s + 1e-9) {
     apply(pending_.front().second, in);
     pending_.pop_front();
@@ -145,7 +208,7 @@ NavCommand Navigator::tick(const NavInput& in) {
     if (const auto at = trackedPosition(in, id)) costmap_.social().moveEntity(id, *at);
   costmap_.update();
   const TickGoal target = tickGoal(in);
-  const NavCommand cmd = loop_->step({.in = in, .target = target, .goal = goal_, .hint = hint_, .costmap = costmap_,
+  const NavCommand cmd = loop_->step({.in = in, .obstacle_points = obstaclePoints(in), .target = target, .goal = goal_, .hint = hint_, .costmap = costmap_,
                                       .planner = planner_, .controller = controller_,
                                       .robot_radius = config_.robot_radius_m});
   if (cmd.arrived) goal_.reset();

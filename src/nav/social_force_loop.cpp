@@ -7,7 +7,7 @@ NavCommand SocialForceLoop::step(const FastLoopStep& s) {
   ControllerInput in;
   in.robot = s.in.robot;
   in.people = s.in.people;
-  in.obstacle_points = s.in.scan.points;
+  in.obstacle_points = s.obstacle_points;
   in.time_s = s.in.time_s;
   in.goal_yaw = s.target.yaw;
   if (s.target.follow_id) {

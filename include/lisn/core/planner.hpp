@@ -226,6 +226,9 @@ class AStarPlanner {
     // never grows by copying (measured: a third of an episode's page faults).
     pool_.reserve(n);
     pool_next_.reserve(n);
+    // The current bucket's heap: its working size, reserved too, so that a plan larger than
+    // the episode's earlier ones does not grow it mid-episode.
+    heap_.reserve(std::min<std::size_t>(n, std::size_t{1} << 14));
     g_cost_.assign(n, 0.0);
     parent_step_.assign(n, kNoStep);
     stamp_.assign(n, 0);

@@ -7,8 +7,10 @@
 
 #include "lisn/core/geometry.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <span>
 #include <string>
 
@@ -42,6 +44,20 @@ inline bool containsPoint(std::span<const Vec2> polygon, const Vec2& p) {
 
 /// Why `polygon` is not a usable region (fewer than 3 vertices, a non-finite vertex, zero
 /// area), or an empty string when it is.
+/// The distance from `p` to the nearest point of the polygon's boundary.
+inline double distanceToBoundary(std::span<const Vec2> polygon, const Vec2& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Vec2& a = polygon[i];
+    const Vec2& b = polygon[(i + 1) % polygon.size()];
+    const Vec2 ab = b - a;
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (a + t * ab - p).norm());
+  }
+  return best;
+}
+
 inline std::string polygonProblem(std::span<const Vec2> polygon) {
   if (polygon.size() < 3)
     return "a polygon needs at least 3 vertices, got " + std::to_string(polygon.size());

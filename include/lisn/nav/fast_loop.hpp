@@ -70,6 +70,9 @@ struct TickGoal {
 /// Everything a fast loop may read or drive in one tick.
 struct FastLoopStep {
   const NavInput& in;
+  /// What the robot must not touch: the scan's returns, and points along the edges of the
+  /// regions the slow loop said to avoid (floor markings the LiDAR cannot see) near the robot.
+  std::span<const Vec2> obstacle_points;
   const TickGoal& target;             ///< the social-force loop's goal
   const std::optional<NavGoal>& goal; ///< the goal as the modulation set it (the baselines drive to it)
   const std::optional<VelocityHint>& hint;

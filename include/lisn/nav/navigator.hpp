@@ -31,7 +31,10 @@ namespace lisn {
 
 struct NavigatorConfig {
   ControllerParams controller{};
-  PlannerParams planner{};
+  /// A goal on an obstacle (an object the slow loop pointed at, a follow point in a wall's
+  /// inflation) moves to the nearest passable cell within 1.5 m: a forklift's or a desk's
+  /// nearest free side can be more than the planner's default 1 m from the point on it.
+  PlannerParams planner{.snap_radius = 1.5};
   double plan_goal_tolerance_m = 0.25;  ///< the goal moves farther than this: replan
   InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
   double robot_radius_m = 0.267;
@@ -71,9 +74,12 @@ class Navigator {
   /// returns what happened (also appended to events()).
   const ModulationEvent& apply(const ModulationReply& reply, const NavInput& in);
 
-  /// Marks a scan in the costmap once (by its stamp). tick() does this for its input's scan;
-  /// call it for scans that arrive between ticks, when the costmap must see every one.
-  void addScan(const ScanInput& scan);
+  /// Marks a scan in the costmap once (by its stamp), all but the returns on `people` (within
+  /// people_radius and a cell of a tracked person): people are in the social layer and the
+  /// SFM, and a person in a doorway must not close it to the planner. tick() does this for its
+  /// input's scan and people; call it for scans that arrive between ticks, when the costmap
+  /// must see every one.
+  void addScan(const ScanInput& scan, std::span<const TrackedPerson> people = {});
 
   /// One control tick: the due modulations, the costmap, the fast loop's command.
   NavCommand tick(const NavInput& in);
@@ -91,7 +97,11 @@ class Navigator {
  private:
   [[nodiscard]] std::optional<Vec2> trackedPosition(const NavInput& in, int id) const;
   [[nodiscard]] TickGoal tickGoal(const NavInput& in) const;
+  [[nodiscard]] Vec2 followGoal(const Vec2& target, const Vec2& robot, double distance) const;
+  [[nodiscard]] bool seesAcross(const Vec2& a, const Vec2& b) const;
   void markTracked(int id);
+  void rebuildRegionEdges();
+  std::span<const Vec2> obstaclePoints(const NavInput& in);
 
   NavigatorConfig config_;
   LayeredCostmap costmap_;
@@ -105,6 +115,8 @@ class Navigator {
   std::vector<int> entity_targets_;        ///< ids whose social entities move with a track
   std::vector<std::string> region_labels_; ///< region mark id − 1 → label: a label is marked once
   std::optional<double> last_scan_stamp_;
+  std::vector<Vec2> region_edges_;      ///< points every cell along the avoided regions' edges
+  std::vector<Vec2> obstacle_points_;   ///< this tick's scan returns and near region edges
   std::deque<std::pair<double, ModulationReply>> pending_;  ///< (apply at, reply), in order scheduled
   std::vector<ModulationEvent> events_;
 };

@@ -73,6 +73,8 @@ class LayeredCostmap {
     master_.assign(n, cost::kFree);
     stamp_.assign(n, 0);
     lethal_slot_.assign(n, -1);
+    // The LiDAR marks at once: reserved, so that a crowded scene does not grow the list mid-episode.
+    lethal_cells_.reserve(std::min<std::size_t>(n, std::size_t{1} << 14));
     inflation_radius_cells_ = g_.cellsFor(inflation_.inflation_radius);
     const int r = inflation_radius_cells_;
     inflation_table_.resize(static_cast<std::size_t>(2 * r * r + 1));
@@ -101,6 +103,13 @@ class LayeredCostmap {
   /// lethal — all clearing first, so one beam never erases another's return. Cells of the
   /// static layer are never marked (they are lethal already).
   void updateScan(const Vec2& origin, std::span<const Vec2> points, double sensor_range) {
+    updateScan(origin, points, sensor_range, [](std::size_t) { return true; });
+  }
+  /// As above, but return k is marked only when `mark(k)`; one that is not still clears the
+  /// cells before it. (The navigator's tracked people: they are in the social layer, and a
+  /// person standing in a doorway must not close it to the planner.)
+  template <class MarkReturn>
+  void updateScan(const Vec2& origin, std::span<const Vec2> points, double sensor_range, MarkReturn&& mark) {
     ++generation_;
     touched_.clear();
     const double hit_limit = sensor_range - 1e-6;
@@ -127,9 +136,10 @@ class LayeredCostmap {
         setObstacle(g_.index(c), cost::kFree);
       });
     }
-    for (const Vec2& p : points) {
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const Vec2& p = points[k];
       const double len = (p - origin).norm();
-      if (!std::isfinite(len) || len >= hit_limit || len > obstacle_params_.obstacle_max_range) continue;
+      if (!std::isfinite(len) || len >= hit_limit || len > obstacle_params_.obstacle_max_range || !mark(k)) continue;
       const auto c = g_.worldToCell(p);
       if (!c || static_[g_.index(*c)] == cost::kLethal) continue;
       setObstacle(g_.index(*c), cost::kLethal);

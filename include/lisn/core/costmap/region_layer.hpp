@@ -24,6 +24,9 @@ struct RegionMark {
   std::vector<Vec2> polygon;
   RegionMode mode = RegionMode::kAvoid;
   std::uint8_t cost = cost::kLethal;  ///< typical: 254 for avoid, 50–150 for prefer
+  /// kAvoid: cells whose centre is within this of the polygon, outside it, get
+  /// min(cost, inscribed) — the robot's radius, so that the planner keeps its body out too.
+  double keep_out_m = 0.0;
 };
 
 class RegionLayer final : public SemanticLayer {
@@ -67,6 +70,7 @@ class RegionLayer final : public SemanticLayer {
           std::uint8_t& v = grid_[g_.index(c)];
           v = std::max(v, m.cost);
         });
+        if (m.keep_out_m > 0.0) markKeepOut(m);
       } else {
         if (inside_preferred.empty()) inside_preferred.assign(g_.cellCount(), 0);
         outside_cost = std::max(outside_cost, m.cost);
@@ -83,6 +87,22 @@ class RegionLayer final : public SemanticLayer {
   }
 
  private:
+  // The ring of cells within keep_out_m outside an avoided polygon.
+  void markKeepOut(const RegionMark& m) {
+    Vec2 lo = m.polygon[0], hi = m.polygon[0];
+    for (const Vec2& v : m.polygon) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+    const Vec2 pad = Vec2::Constant(m.keep_out_m);
+    const CellBounds box = g_.clip(g_.boundsOf(lo - pad, hi + pad));
+    const std::uint8_t ring = std::min(m.cost, cost::kInscribed);
+    for (int y = box.min_y; y <= box.max_y; ++y)
+      for (int x = box.min_x; x <= box.max_x; ++x) {
+        const Vec2 p = g_.cellCenter({x, y});
+        if (distanceToBoundary(m.polygon, p) > m.keep_out_m) continue;
+        std::uint8_t& v = grid_[g_.index({x, y})];
+        v = std::max(v, ring);
+      }
+  }
+
   GridGeometry g_;
   std::vector<std::uint8_t> grid_;
   std::vector<RegionMark> marks_;  // sorted by id
