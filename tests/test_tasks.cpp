@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // The task and scene loaders' error cases: each bad input gives an error that names the
 // file, the JSON pointer, the value and what was expected.
+#include "lisn/sim/feasibility.hpp"
 #include "lisn/sim/task_loader.hpp"
 
 #include <catch2/catch.hpp>
@@ -147,4 +148,37 @@ TEST_CASE("scene files: regions that do not close, duplicate names, bad JSON", "
   std::ofstream(broken) << "{\"name\": \"x\", ";
   CHECK_THROWS_WITH(loadScene(broken), Contains("broken.json: not valid JSON"));
   CHECK_THROWS_WITH(loadScene("/nonexistent/scene.json"), Contains("/nonexistent/scene.json: cannot open the file"));
+}
+
+TEST_CASE("every shipped scenario can be succeeded by legal means", "[tasks][feasibility]") {
+  for (const char* name : lisn::sim::kLisnTasks) {
+    const lisn::sim::Task task = lisn::sim::findTask(name);
+    for (const auto& f : lisn::sim::checkFeasibility(task)) {
+      INFO(name << " scenario " << f.scenario << ": " << (f.problems.empty() ? "" : f.problems.front()));
+      CHECK(f.ok());
+    }
+  }
+}
+
+TEST_CASE("the feasibility check finds an unreachable success region and a subject already gone", "[tasks][feasibility]") {
+  // Forklift Carefully's old success circle: 1 m round (0, -9), 0.13 m from the pallet jack
+  // and 0.15 m from Forbidden Zone 5: a legal centre with 0.1 m between the robot's body and
+  // the jack is at x >= 0.52 + 0.267 + 0.1 = 0.887 east of the zone, outside a 0.8 m circle.
+  lisn::sim::Task careful = lisn::sim::findTask("forklift_careful");
+  careful.success.goal = lisn::SuccessSpec::Goal{.point = lisn::Vec2(0, -9), .region = std::nullopt, .radius = 0.8};
+  for (const auto& f : lisn::sim::checkFeasibility(careful)) {
+    REQUIRE(f.problems.size() == 1);
+    CHECK_THAT(f.problems[0], Catch::Matchers::Contains("cannot be reached legally"));
+  }
+  careful.success.goal->radius = 1.0;  // the strip east of the zone: 0.23 m of clearance, so legal
+  for (const auto& f : lisn::sim::checkFeasibility(careful)) CHECK(f.ok());
+  // Follow Doctor with the doctor gone before the first reply: she walks straight out of
+  // room 1 (no wait), and 7.09 s later she is out of sight of the robot's start.
+  lisn::sim::Task doctor = lisn::sim::findTask("follow_doctor");
+  for (lisn::sim::PedestrianSpec& p : doctor.scenarios[0].pedestrians)
+    if (p.name == "Doctor_1") p.route.erase(p.route.begin());  // the 8 s wait at (-15, 5)
+  const auto checks = lisn::sim::checkFeasibility(doctor);
+  REQUIRE(!checks[0].ok());
+  CHECK_THAT(checks[0].problems[0], Catch::Matchers::Contains("Doctor_1"));
+  CHECK(checks[1].ok());  // another scenario, untouched
 }

@@ -2,6 +2,7 @@
 // lisn_bench's whole command line: run, merge, --list, --help, with its exit codes.
 #include "lisn/nav/methods.hpp"
 #include "lisn/sim/bench.hpp"
+#include "lisn/sim/feasibility.hpp"
 #include "lisn/sim/results.hpp"
 #include "lisn/sim/task_loader.hpp"
 
@@ -46,9 +47,23 @@ void printList() {
               "  replay           a --record of a vlm run, served back offline (--replay FILE)\n");
 }
 
+int check(const BenchTasks& tasks) {
+  int infeasible = 0;
+  for (const Task& task : tasks.tasks)
+    for (const ScenarioFeasibility& f : checkFeasibility(task)) {
+      std::printf("%s scenario %d (%s): %s\n", task.name.c_str(), f.scenario, f.name.c_str(), f.ok() ? "feasible" : "INFEASIBLE");
+      for (const std::string& p : f.problems) std::printf("  %s\n", p.c_str());
+      infeasible += f.ok() ? 0 : 1;
+    }
+  std::printf("%d infeasible scenario%s (not checked: that a go-to target is visible from a reachable pose)\n", infeasible,
+              infeasible == 1 ? "" : "s");
+  return infeasible ? 2 : 0;
+}
+
 int run(const std::vector<std::string>& args) {
   const BenchOptions o = parseBenchArgs(args);
   const BenchTasks tasks = loadBenchTasks(o);
+  if (o.check) return check(tasks);
   BenchRun run;
   try {
     run = runBench(o, tasks);

@@ -108,6 +108,7 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
       if (v.substr(eq + 1) == "model") o.measured_latency = true;  // the measured wall latency of real calls
       else o.latency[m] = parseDouble("--latency", v.substr(eq + 1), 0.0, 600.0);
     } else if (a == "--views") o.views = true;
+    else if (a == "--check") o.check = true;
     else if (a == "--max-time") o.max_time = parseDouble(a, value(), 0.1, 3600.0);
     else throw UsageError("unknown argument '" + a + "' (see --help)");
   }
@@ -179,6 +180,10 @@ options:
                                                                         e.g. --latency modulator=3
   --max-time S      cut every episode at S simulated seconds (quick looks: success is judged
                     on the cut episode)
+  --check           test that every scenario of the tasks can be succeeded by legal means (a
+                    legal pose with 0.1 m of clearance in the success region; a follow subject
+                    still in sight when the first reply can come), print it per scenario, run
+                    nothing; exit 2 when one cannot             e.g. --task all --check
   --list            the tasks, methods and backends
   --help            this text
 

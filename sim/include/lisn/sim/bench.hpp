@@ -46,6 +46,7 @@ struct BenchOptions {
   bool measured_latency = false;            ///< --latency modulator=model
   bool realtime = false;                    ///< --clock realtime
   bool views = false;                       ///< --views
+  bool check = false;                       ///< --check: test the tasks' feasibility, run nothing
   std::shared_ptr<VlmRecording> recording;  ///< --backend replay
 
   /// The slow loop's latency of `method`: the --latency given, else the method's default.
