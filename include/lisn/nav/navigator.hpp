@@ -71,7 +71,7 @@ class Navigator {
   /// Replies queued and not applied yet.
   [[nodiscard]] std::size_t pendingModulations() const { return pending_.size(); }
   /// Applies a modulation now, as of `in` (the robot's pose, its scan and the tracked ids);
-  /// returns what happened (also appended to events()).
+  /// returns what happened: events().back(), valid until the next apply.
   const ModulationEvent& apply(const ModulationReply& reply, const NavInput& in);
 
   /// Marks a scan in the costmap once (by its stamp), all but the returns on `people` (within
