@@ -285,6 +285,40 @@ TEST_CASE("faults become notes on an empty modulation, never a crash or a hang",
   }
 }
 
+TEST_CASE("a reply of the wrong shape is a note, never a crash: the run goes on", "[vlm][hardening]") {
+  FakeServer server;
+  auto call = [](const json& function) {
+    return json{{"choices", {{{"message", {{"role", "assistant"}, {"content", nullptr},
+                                            {"tool_calls", {{{"id", "c1"}, {"type", "function"}, {"function", function}}}}}}}}}};
+  };
+  std::string deep;  // a body nested 300,000 deep
+  for (int k = 0; k < 300000; ++k) deep += "[";
+  for (int k = 0; k < 300000; ++k) deep += "]";
+  const std::vector<std::pair<const char*, std::string>> bodies{
+      {"a choice that is a string", R"({"choices": ["hello"]})"},
+      {"an error message that is a number", R"({"error": {"message": 5, "type": 7}})"},
+      {"tool_calls: [5]", R"({"choices": [{"message": {"role": "assistant", "tool_calls": [5]}}]})"},
+      {"a function name that is a number", call({{"name", 5}, {"arguments", "{}"}}).dump()},
+      {"a bad multi_tool_use.parallel", call({{"name", "multi_tool_use.parallel"}, {"arguments", R"({"tool_uses": [5, {"recipient_name": 7}]})"}}).dump()},
+      {"an argument 1e999", call({{"name", "update_sfm_param"}, {"arguments", R"({"param_name": "max_lin_vel", "value": 1e999})"}}).dump()},
+      {"a body nested 300,000 deep", deep},
+  };
+  for (const auto& [name, body] : bodies) {
+    INFO(name);
+    server.script({{200, body}});
+    auto cfg = config(server);
+    cfg.retries = 0;
+    lisn::VlmModulator vlm(cfg);
+    const auto reply = ask(vlm, observation());  // answers (the worker survived), and the next request too
+    CHECK(reply.modulation.params.empty());
+    CHECK(!reply.modulation.notes.empty());
+    server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.7}}).dump()}});
+    const auto next = ask(vlm, observation());
+    REQUIRE(next.modulation.params.size() == 1);
+    CHECK(next.modulation.params[0].second == 0.7);
+  }
+}
+
 TEST_CASE("tool calls change the robot's motion; record, replay byte-identically; the key is nowhere", "[vlm][determinism]") {
   FakeServer server;
   server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});

@@ -230,7 +230,30 @@ class Exchange {
     return reply;
   }
 
-  ModulationReply run(const Observation& obs, Rng& rng) {
+  // One request's exchange, whatever the reply holds: a reply that does not have the shape
+  // its parser expects (a wrong type, a number out of range, a body nested too deep to
+  // print) becomes a note on an empty modulation, as every other fault does; the fast loop
+  // keeps the last valid modulation and the run goes on.
+  ModulationReply run(const Observation& obs, Rng& rng) noexcept {
+    try {
+      return exchange(obs, rng);
+    } catch (const std::exception& e) {
+      ModulationReply reply;
+      reply.requested_at_s = obs.time_s;
+      std::string what = e.what();
+      if (what.size() > 300) what = what.substr(0, 300) + "…";  // a huge token is not copied whole
+      reply.modulation.notes.push_back("the reply could not be read: " + what);
+      return reply;
+    } catch (...) {
+      ModulationReply reply;
+      reply.requested_at_s = obs.time_s;
+      reply.modulation.notes.push_back("the reply could not be read");
+      return reply;
+    }
+  }
+
+ private:
+  ModulationReply exchange(const Observation& obs, Rng& rng) {
     if (config_.method != VlmConfig::Method::kModulator) return runBaseline(obs, rng);
     ModulationReply reply;
     reply.requested_at_s = obs.time_s;
