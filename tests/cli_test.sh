@@ -66,6 +66,21 @@ check "Ctrl-C exits 3" test "$int_code" -eq 3
 check "Ctrl-C reports it was interrupted" grep -q "interrupted" "$tmp/int.out"
 check "Ctrl-C writes what finished" grep -q '"episodes"' "$tmp/int/results.json"
 
+# SIGTERM (what a scheduler sends at a job's time limit): the same as Ctrl-C.
+"$bench" --task public_area --method all --jobs 1 --out "$tmp/term" >"$tmp/term.out" 2>/dev/null &
+bench_pid=$!
+sleep 2
+kill -TERM "$bench_pid"
+wait "$bench_pid"
+term_code=$?
+check "SIGTERM exits 3" test "$term_code" -eq 3
+check "SIGTERM reports it was interrupted" grep -q "interrupted" "$tmp/term.out"
+check "SIGTERM writes what finished" grep -q '"episodes"' "$tmp/term/results.json"
+# An --out that cannot be written is found before any episode runs.
+mkdir -p "$tmp/readonly" && touch "$tmp/readonly/file"
+expect_exit 2 "cannot create the directory" --task follow_doctor --out "$tmp/readonly/file/sub"
+expect_exit 2 "--out needs a directory" --task follow_doctor --out ""
+
 # Byte-identity: --jobs 1 = --jobs 2; shards 1/2 + 2/2 merged = unsharded.
 "$bench" --task reception_desk --method all --repeats 1 --max-time 15 --jobs 2 --out "$tmp/j2" >/dev/null 2>&1
 check "results.json identical for --jobs 1 and 2" cmp -s "$tmp/j1/results.json" "$tmp/j2/results.json"

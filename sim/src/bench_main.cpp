@@ -7,6 +7,8 @@
 #include "lisn/sim/task_loader.hpp"
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +31,21 @@ int runMerge(const std::vector<std::string>& args) {
   const std::size_t n = mergeBenchOutputs(dirs, *out);
   std::printf("merged %zu episodes from %zu directories into %s\n", n, dirs.size(), out->c_str());
   return 0;
+}
+
+// The --out directory exists (created if need be) and takes a file: checked before the run.
+void ensureWritable(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw UsageError("--out " + dir.string() + ": cannot create the directory: " + ec.message());
+  const std::filesystem::path probe = dir / ".lisn_bench_write_check";
+  {
+    std::ofstream out(probe);
+    out << "ok\n";
+    out.flush();
+    if (!out) throw UsageError("--out " + dir.string() + ": cannot write into it");
+  }
+  std::filesystem::remove(probe, ec);
 }
 
 void printList() {
@@ -64,6 +81,7 @@ int run(const std::vector<std::string>& args) {
   const BenchOptions o = parseBenchArgs(args);
   const BenchTasks tasks = loadBenchTasks(o);
   if (o.check) return check(tasks);
+  if (o.out) ensureWritable(*o.out);  // before any episode runs, not after all of them
   BenchRun run;
   try {
     run = runBench(o, tasks);

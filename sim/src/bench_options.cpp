@@ -93,7 +93,10 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
       if (slash == std::string::npos) throw UsageError("--shard expects i/n, e.g. 1/4, got '" + v + "'");
       o.shards = parseInt("--shard", v.substr(slash + 1), 1, 100000);
       o.shard = parseInt("--shard", v.substr(0, slash), 1, o.shards) - 1;
-    } else if (a == "--out") o.out = value();
+    } else if (a == "--out") {
+      o.out = value();
+      if (o.out->empty()) throw UsageError("--out needs a directory, got an empty name");
+    }
     else if (a == "--latency") {
       const std::string v = value();
       const auto eq = v.find('=');

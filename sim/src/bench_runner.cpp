@@ -94,7 +94,10 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
     if (static_cast<int>(i % static_cast<std::size_t>(o.shards)) == o.shard) mine.push_back(i);
 
   g_interrupted = false;
-  const auto previous = std::signal(SIGINT, onSigint);
+  // SIGTERM as SIGINT: a scheduler (Slurm at a job's time limit) sends it, and what finished
+  // must still be written.
+  const auto previous_int = std::signal(SIGINT, onSigint);
+  const auto previous_term = std::signal(SIGTERM, onSigint);
   const bool tty = isatty(fileno(stderr));
   std::atomic<std::size_t> next{0}, finished{0};
   std::mutex io;
@@ -129,7 +132,8 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
   std::vector<std::thread> pool;
   for (int i = 0; i < std::min<int>(o.jobs, static_cast<int>(std::max<std::size_t>(1, mine.size()))); ++i) pool.emplace_back(worker);
   for (auto& t : pool) t.join();
-  std::signal(SIGINT, previous);
+  std::signal(SIGINT, previous_int);
+  std::signal(SIGTERM, previous_term);
   if (tty) std::fputc('\n', stderr);
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (failure) throw std::runtime_error(*failure);

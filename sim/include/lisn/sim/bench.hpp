@@ -95,7 +95,7 @@ std::vector<BenchJob> benchJobs(const BenchOptions& options, const BenchTasks& t
 EpisodeResult runBenchJob(const BenchJob& job, const BenchOptions& options);
 
 /// Runs this shard's jobs on `options.jobs` threads, with a progress line on stderr; stops
-/// early (interrupted) on SIGINT. Throws std::runtime_error naming the episode when one fails.
+/// early (interrupted) on SIGINT or SIGTERM, the episodes in flight finished. Throws std::runtime_error naming the episode when one fails.
 BenchRun runBench(const BenchOptions& options, const BenchTasks& tasks);
 
 /// Prints Table II (per task and method) and Table III (latencies) of a run.
