@@ -55,6 +55,13 @@ done
 check "overview plot written" bash -c "grep -q 'vlm_social_nav' '$tmp/j1/plots/reception_desk_overview.svg'"
 check "results.json parses" "$bench" merge "$tmp/j1" --out "$tmp/reparsed"
 
+# A task file whose name holds a comma and a '<': summary.csv quotes it, the SVG escapes it.
+mkdir -p "$tmp/odd"
+sed -e 's/"title": "[^"]*"/"title": "Odd"/' "$(dirname "$0")/../tasks/reception_desk.json" | sed -e 's#"scenes/#"'"$(cd "$(dirname "$0")/../tasks" && pwd)"'/scenes/#' > "$tmp/odd/a,b<c.json"
+"$bench" --task "$tmp/odd/a,b<c.json" --scenario 1 --repeats 1 --max-time 3 --jobs 1 --out "$tmp/oddout" >/dev/null 2>&1
+check "summary.csv quotes a name with a comma" grep -q '^"a,b<c",modulator,1,' "$tmp/oddout/summary.csv"
+check "the SVG escapes a name with a <" grep -q 'a,b&lt;c scenario 1' "$tmp/oddout/plots/a,b<c_modulator_s1_r0.svg"
+
 # Ctrl-C: stops starting episodes, reports and writes what finished, exits 3.
 "$bench" --task public_area --method all --jobs 1 --out "$tmp/int" >"$tmp/int.out" 2>/dev/null &
 bench_pid=$!
@@ -88,6 +95,8 @@ check "results.json identical for --jobs 1 and 2" cmp -s "$tmp/j1/results.json" 
 "$bench" --task reception_desk --method all --repeats 1 --max-time 15 --shard 2/2 --out "$tmp/s2" >/dev/null 2>&1
 "$bench" merge "$tmp/s1" "$tmp/s2" --out "$tmp/merged" >/dev/null
 check "sharded then merged = unsharded" cmp -s "$tmp/j1/results.json" "$tmp/merged/results.json"
+expect_exit 2 "is in both" merge "$tmp/s1" "$tmp/s1" --out "$tmp/twice"
+expect_exit 2 "two tasks are named 'follow_doctor'" --task follow_doctor --task follow_doctor
 check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
 
 # The baselines' replay backend from a recording written by hand (what --record writes: one

@@ -35,6 +35,11 @@ BenchTasks loadBenchTasks(const BenchOptions& o) {
   const MethodRegistry& methods = MethodRegistry::global();
   const bool any_slow_loop =
       std::any_of(o.methods.begin(), o.methods.end(), [&](const std::string& m) { return methods.at(m).hasSlowLoop(); });
+  for (std::size_t i = 0; i < out.tasks.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (out.tasks[i].name == out.tasks[j].name)  // one summary row and one set of file names per task
+        throw UsageError("two tasks are named '" + out.tasks[i].name + "' (--task " + o.tasks[j] + " and --task " + o.tasks[i] +
+                         "): give each once, and task files of different names");
   for (const Task& task : out.tasks) {
     if (o.scenario && *o.scenario > static_cast<int>(task.scenarios.size()))
       throw UsageError("--scenario " + std::to_string(*o.scenario) + ": task '" + task.name + "' has scenarios 1.." +

@@ -28,6 +28,14 @@ std::string fmtMean(const MeanSummary& m) {
   return b;
 }
 
+// A CSV field (RFC 4180): quoted when it holds a comma, a quote or a line break.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (const char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
 }  // namespace
 
 Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& backend) {
@@ -148,7 +156,7 @@ void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& row
     return s.str();
   };
   for (const Summary& s : rows)
-    out << s.task << "," << s.method << "," << s.n << "," << s.success.rate << "," << s.success.ci_low << "," << s.success.ci_high
+    out << csvField(s.task) << "," << csvField(s.method) << "," << s.n << "," << s.success.rate << "," << s.success.ci_low << "," << s.success.ci_high
         << "," << s.collision.rate << "," << s.collision.ci_low << "," << s.collision.ci_high << "," << o(s.smoothness.mean) << ","
         << o(s.smoothness.ci95) << "," << o(s.subject.mean) << "," << o(s.subject.ci95) << "," << o(s.region.mean) << ","
         << o(s.region.ci95) << "\n";

@@ -6,11 +6,28 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <string_view>
 
 namespace lisn::sim {
 namespace {
 
 constexpr const char* kOtherMethodColour = "#9467bd";  // a method registered by the user
+
+// Text as SVG character data: a task or method name may hold '<' or '&'.
+std::string xmlText(std::string_view text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '\'': out += "&apos;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
 
 // The scene drawn as SVG at 20 px/m (map y up, SVG y down): shared by the episode plots and
 // the task overviews.
@@ -77,7 +94,7 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
     o << "<circle cx='" << X(r.record.robot[i].position.x()) << "' cy='" << Y(r.record.robot[i].position.y())
       << "' r='7' fill='none' stroke='#e00' stroke-width='2'/>\n";
   }
-  o << "<text x='6' y='16' font-family='sans-serif' font-size='13'>" << task.name << " scenario " << r.scenario << " repeat "
+  o << "<text x='6' y='16' font-family='sans-serif' font-size='13'>" << xmlText(task.name) << " scenario " << r.scenario << " repeat "
     << r.repeat << ": " << (r.metrics.success ? "success" : "failure") << ", " << r.metrics.collisions << " collisions</text>\n";
   o << "</svg>\n";
   return o.str();
@@ -107,7 +124,7 @@ std::string overviewSvg(const Task& task, std::span<const PlottedRun> runs) {
   }
   double x = 6;
   for (const auto& [m, c] : colour) {
-    o << "<text x='" << x << "' y='" << H + 17 << "' font-family='sans-serif' font-size='13' fill='" << c << "'>" << m << "</text>\n";
+    o << "<text x='" << x << "' y='" << H + 17 << "' font-family='sans-serif' font-size='13' fill='" << c << "'>" << xmlText(m) << "</text>\n";
     x += 120;
   }
   o << "</svg>\n";

@@ -124,6 +124,7 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
 std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::path& out) {
   if (dirs.empty()) throw UsageError("usage: lisn_bench merge DIR... --out DIR");
   std::vector<Json> episodes;
+  std::map<long, std::string> order_from;  // an episode's place in the unsharded run → where it came from
   Json config;
   for (const std::string& d : dirs) {
     const fs::path file = fs::path(d) / "results.json";
@@ -143,8 +144,12 @@ std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
       throw UsageError(file.string() + " was run with a different configuration than " + dirs.front() + " and cannot be merged");
     for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
       const Json& e = r["episodes"][k];
-      if (!e.is_object() || !e["order"].is_number_integer())
+      if (!e.is_object() || !e.contains("order") || !e["order"].is_number_integer())
         throw UsageError(file.string() + " /episodes/" + std::to_string(k) + "/order: expected an integer");
+      const long order = e["order"].get<long>();
+      if (const auto [it, fresh] = order_from.emplace(order, file.string()); !fresh)
+        throw UsageError("episode " + std::to_string(order) + " of the run is in both " + it->second + " and " + file.string() +
+                         ": a part given twice, or parts of different runs");
       episodes.push_back(e);
     }
   }
