@@ -208,8 +208,14 @@ NavCommand Navigator::tick(const NavInput& in) {
     if (const auto at = trackedPosition(in, id)) costmap_.social().moveEntity(id, *at);
   costmap_.update();
   const TickGoal target = tickGoal(in);
-  const NavCommand cmd = loop_->step({.in = in, .obstacle_points = obstaclePoints(in), .target = target, .goal = goal_, .hint = hint_, .costmap = costmap_,
-                                      .planner = planner_, .controller = controller_,
+  const NavCommand cmd = loop_->step({.in = in,
+                                      .obstacle_points = obstaclePoints(in),
+                                      .target = target,
+                                      .goal = goal_,
+                                      .hint = hint_,
+                                      .costmap = costmap_,
+                                      .planner = planner_,
+                                      .controller = controller_,
                                       .robot_radius = config_.robot_radius_m});
   if (cmd.arrived) goal_.reset();
   return cmd;
