@@ -373,3 +373,22 @@ TEST_CASE("the baselines' rule-based deciders", "[vlm][baselines]") {
     CHECK(m.velocity_hint == std::pair<double, double>{0.15, -0.15});
   }
 }
+
+TEST_CASE("tool integers do not wrap: a 64-bit cost or id is out of range, not a small one", "[vlm][tools][hardening]") {
+  ScriptedPerception eyes;
+  lisn::ToolDispatcher d;
+  Modulation m;
+  d.begin({});
+  auto o = d.dispatch(call("mark_region", {{"target", "forbidden zone"}, {"mode", "avoid"}, {"cost", 4294967396LL}}), m, &eyes);
+  CHECK(!o.ok);  // 4294967396 = 2^32 + 100: as an int it wrapped to 100 and was accepted
+  CHECK_THAT(o.result, Contains("cost must be an integer in [1, 254]"));
+  o = d.dispatch(call("mark_region", {{"target", "forbidden zone"}, {"mode", "avoid"}, {"cost", 100}}), m, &eyes);
+  CHECK(o.ok);
+  CHECK(m.regions.back().cost == 100);
+  o = d.dispatch(call("set_follow_target", {{"target", 4294967297LL}}), m, &eyes);
+  CHECK(!o.ok);  // 2^32 + 1: as an int it wrapped to 1 and followed person #1
+  CHECK(!m.follow.has_value());
+  o = d.dispatch(call("set_follow_target", {{"target", 1}}), m, &eyes);
+  CHECK(o.ok);
+  CHECK(m.follow->target_id == 1);
+}

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -242,7 +243,14 @@ Reply setFollowTarget(const ToolCallContext& ctx) {
   const Json& t = args["target"];
   std::optional<int> by_id;
   std::string target_name;
-  if (t.is_number_integer()) by_id = t.get<int>();
+  if (t.is_number_integer()) {
+    // Range-checked as a double (exact to 2^53): a 64-bit id must not wrap onto a small one.
+    const double id = t.get<double>();
+    if (!(id >= 0.0 && id <= static_cast<double>(std::numeric_limits<int>::max())))
+      return Reply::rejected("target #" + t.dump() + " is not an instance id (expected 0 to " +
+                             std::to_string(std::numeric_limits<int>::max()) + ")");
+    by_id = static_cast<int>(id);
+  }
   else if (t.is_string()) {
     target_name = t.get<std::string>();
     if (!target_name.empty() && target_name[0] == '#') {
@@ -281,9 +289,11 @@ Reply markRegion(const ToolCallContext& ctx) {
   const RegionMode mode = args["mode"] == "avoid" ? RegionMode::kAvoid : RegionMode::kPrefer;
   int cost = mode == RegionMode::kAvoid ? 254 : 80;
   if (args.contains("cost")) {
-    if (!args["cost"].is_number_integer() || args["cost"].get<int>() < 1 || args["cost"].get<int>() > 254)
-      return Reply::rejected("cost must be an integer in [1, 254], got " + args["cost"].dump());
-    cost = args["cost"].get<int>();
+    // Range-checked as a double (exact to 2^53): 4294967396 must not wrap onto 100.
+    const Json& c = args["cost"];
+    if (!c.is_number_integer() || !(c.get<double>() >= 1.0 && c.get<double>() <= cost::kLethal))
+      return Reply::rejected("cost must be an integer in [1, " + std::to_string(cost::kLethal) + "], got " + c.dump());
+    cost = static_cast<int>(c.get<double>());
   }
   if (!perception) return Reply::rejected("no perception is available to this modulator");
   const std::vector<std::string> names{args["target"].get<std::string>()};

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdlib>
 #include <deque>
@@ -363,7 +364,8 @@ struct VlmModulator::Impl {
       r.body = res->body;
       if (res->has_header("Retry-After")) {
         try {
-          r.retry_after_s = std::stod(res->get_header_value("Retry-After"));
+          const double seconds = std::stod(res->get_header_value("Retry-After"));
+          if (std::isfinite(seconds) && seconds >= 0.0) r.retry_after_s = seconds;  // "nan" must not reach sleep_for
         } catch (const std::exception&) {
           // an HTTP date or garbage: fall back to the jittered backoff
         }
