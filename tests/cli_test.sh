@@ -62,27 +62,23 @@ sed -e 's/"title": "[^"]*"/"title": "Odd"/' "$(dirname "$0")/../tasks/reception_
 check "summary.csv quotes a name with a comma" grep -q '^"a,b<c",modulator,1,' "$tmp/oddout/summary.csv"
 check "the SVG escapes a name with a <" grep -q 'a,b&lt;c scenario 1' "$tmp/oddout/plots/a,b<c_modulator_s1_r0.svg"
 
-# Ctrl-C: stops starting episodes, reports and writes what finished, exits 3.
-"$bench" --task public_area --method all --jobs 1 --out "$tmp/int" >"$tmp/int.out" 2>/dev/null &
-bench_pid=$!
-sleep 2
-kill -INT "$bench_pid"
-wait "$bench_pid"
-int_code=$?
-check "Ctrl-C exits 3" test "$int_code" -eq 3
-check "Ctrl-C reports it was interrupted" grep -q "interrupted" "$tmp/int.out"
-check "Ctrl-C writes what finished" grep -q '"episodes"' "$tmp/int/results.json"
+# Ctrl-C, and SIGTERM (what a scheduler sends at a job's time limit): stops starting
+# episodes, reports and writes what finished, exits 3.
+interrupted_run() {  # interrupted_run SIGNAL
+  local sig="$1" dir="$tmp/int_$1"
+  "$bench" --task public_area --method all --jobs 1 --out "$dir" >"$dir.out" 2>/dev/null &
+  local pid=$!
+  sleep 2
+  kill -"$sig" "$pid"
+  wait "$pid"
+  local code=$?
+  check "SIG$sig exits 3" test "$code" -eq 3
+  check "SIG$sig reports it was interrupted" grep -q "interrupted" "$dir.out"
+  check "SIG$sig writes what finished" grep -q '"episodes"' "$dir/results.json"
+}
+interrupted_run INT
+interrupted_run TERM
 
-# SIGTERM (what a scheduler sends at a job's time limit): the same as Ctrl-C.
-"$bench" --task public_area --method all --jobs 1 --out "$tmp/term" >"$tmp/term.out" 2>/dev/null &
-bench_pid=$!
-sleep 2
-kill -TERM "$bench_pid"
-wait "$bench_pid"
-term_code=$?
-check "SIGTERM exits 3" test "$term_code" -eq 3
-check "SIGTERM reports it was interrupted" grep -q "interrupted" "$tmp/term.out"
-check "SIGTERM writes what finished" grep -q '"episodes"' "$tmp/term/results.json"
 # An --out that cannot be written is found before any episode runs.
 mkdir -p "$tmp/readonly" && touch "$tmp/readonly/file"
 expect_exit 2 "cannot create the directory" --task follow_doctor --out "$tmp/readonly/file/sub"
