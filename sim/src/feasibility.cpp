@@ -25,14 +25,22 @@ bool isForbidden(const Task& task, const Vec2& p) {
   return false;
 }
 
-// The least distance from p to a dynamic object's footprint where it starts (0 inside).
-double dynamicClearance(const Scene& scene, const Vec2& p) {
-  double best = std::numeric_limits<double>::infinity();
+// The dynamic objects' footprints where they start, in the map frame.
+std::vector<std::vector<Vec2>> placedFootprints(const Scene& scene) {
+  std::vector<std::vector<Vec2>> out;
   for (const DynamicObjectSpec& o : scene.dynamic_objects) {
-    std::vector<Vec2> placed;
+    std::vector<Vec2>& placed = out.emplace_back();
     for (const Vec2& v : o.footprint) placed.push_back(o.start.position + rotate(v, o.start.yaw));
-    if (containsPoint(placed, p)) return 0.0;
-    best = std::min(best, distanceToBoundary(placed, p));
+  }
+  return out;
+}
+
+// The least distance from p to one of `footprints` (0 inside one).
+double footprintClearance(const std::vector<std::vector<Vec2>>& footprints, const Vec2& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const std::vector<Vec2>& f : footprints) {
+    if (containsPoint(f, p)) return 0.0;
+    best = std::min(best, distanceToBoundary(f, p));
   }
   return best;
 }
@@ -46,8 +54,9 @@ std::optional<std::string> successRegionProblem(const Task& task, const Feasibil
     for (const NamedRegion& r : task.scene.regions)
       if (r.label == *goal.region || r.category == *goal.region) regions.push_back(&r);
   const double need = o.robot_radius_m + o.clearance_m;
+  const auto footprints = placedFootprints(task.scene);
   auto legal = [&](const Vec2& p) {
-    return !isForbidden(task, p) && staticClearance(task.scene, p) >= need && dynamicClearance(task.scene, p) >= need;
+    return !isForbidden(task, p) && staticClearance(task.scene, p) >= need && footprintClearance(footprints, p) >= need;
   };
   auto inGoal = [&](const Vec2& p) {
     if (goal.point && (p - *goal.point).norm() <= goal.radius) return true;
@@ -57,9 +66,11 @@ std::optional<std::string> successRegionProblem(const Task& task, const Feasibil
   };
   constexpr double kStep = 0.05;
   const Scene& s = task.scene;
-  for (double y = s.bounds_min.y(); y <= s.bounds_max.y(); y += kStep)
-    for (double x = s.bounds_min.x(); x <= s.bounds_max.x(); x += kStep)
-      if (const Vec2 p(x, y); inGoal(p) && legal(p)) return std::nullopt;
+  const Vec2 extent = s.bounds_max - s.bounds_min;
+  const int nx = static_cast<int>(extent.x() / kStep), ny = static_cast<int>(extent.y() / kStep);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i)
+      if (const Vec2 p = s.bounds_min + kStep * Vec2(i, j); inGoal(p) && legal(p)) return std::nullopt;
   std::string where = goal.point ? "within " + std::to_string(goal.radius) + " m of " + fmt(*goal.point) : "";
   if (goal.region) where += (where.empty() ? "in " : " or in ") + *goal.region;
   return "no pose " + where + " leaves the robot " + std::to_string(o.clearance_m) +
