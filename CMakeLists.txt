@@ -47,7 +47,7 @@ target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 # the rule-based and VLM modulators, record and replay. httplib and nlohmann-json stay private.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(lisn_modulation STATIC src/modulation/data_dir.cpp src/modulation/vocabulary.cpp src/modulation/tools.cpp src/modulation/rules.cpp
-            src/modulation/baselines.cpp src/modulation/vlm.cpp)
+            src/modulation/baselines.cpp src/modulation/vlm.cpp src/modulation/navigator_report.cpp)
 add_library(lisn::modulation ALIAS lisn_modulation)
 set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_modulation PUBLIC lisn_core PRIVATE nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
@@ -62,7 +62,7 @@ target_include_directories(lisn_modulation PUBLIC
 # goal, follow target, the modulations waiting to apply), the three fast loops and the method
 # registry. No simulator, no Box2D: a robot links this and feeds it real scans.
 add_library(lisn_nav STATIC src/nav/navigator.cpp src/nav/social_force_loop.cpp src/nav/waypoint_tracker.cpp
-            src/nav/candidate_scorer.cpp src/nav/methods.cpp)
+            src/nav/candidate_scorer.cpp src/nav/methods.cpp src/nav/explorer.cpp)
 add_library(lisn::nav ALIAS lisn_nav)
 set_target_properties(lisn_nav PROPERTIES EXPORT_NAME nav POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_nav PUBLIC lisn_modulation PRIVATE $<BUILD_INTERFACE:lisn_warnings>)

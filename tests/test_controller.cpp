@@ -184,6 +184,38 @@ TEST_CASE("opposing desired and total force: stop", "[core][controller]") {
   CHECK(cmd.linear == 0.0);
 }
 
+TEST_CASE("frozen 5 s without progress: the plan is followed on the desired force alone", "[core][controller]") {
+  // The opposing-forces case above, held: the robot does not move (the test does not move it).
+  SfmController c(ControllerParams{.sfm_obstacle_weight = 60.0});
+  const std::array<Vec2, 2> path{Vec2(0, 0), Vec2(0.3, 0)};
+  const std::array<Vec2, 1> ahead{Vec2(0.75, 0.0)};
+  auto in = inputAt({Vec2(0, 0), 0.0}, path);
+  in.obstacle_points = ahead;
+  for (int k = 0; k < 50; ++k) {  // t = 0 … 4.9 s: stopped, waiting
+    in.time_s = 0.1 * k;
+    const auto cmd = c.computeCommand(in);
+    INFO("t = " << in.time_s);
+    REQUIRE(cmd.status == ControllerStatus::kStoppedOpposingForces);
+    REQUIRE_FALSE(cmd.unfrozen);
+  }
+  in.time_s = 5.0;
+  const auto cmd = c.computeCommand(in);
+  CHECK(cmd.unfrozen);
+  CHECK(cmd.status != ControllerStatus::kStoppedOpposingForces);
+  CHECK(cmd.forces.total == cmd.forces.desired);
+  // Progress resets it: 0.2 m on, the forces count again.
+  in.robot.pose.position = Vec2(-0.2, 0.0);
+  in.time_s = 5.1;
+  CHECK_FALSE(c.computeCommand(in).unfrozen);
+  // stall_timeout_s 0: never.
+  SfmController never(ControllerParams{.sfm_obstacle_weight = 60.0, .stall_timeout_s = 0.0});
+  in.robot.pose.position = Vec2(0, 0);
+  for (int k = 0; k <= 100; ++k) {
+    in.time_s = 0.1 * k;
+    REQUIRE(never.computeCommand(in).status == ControllerStatus::kStoppedOpposingForces);
+  }
+}
+
 TEST_CASE("the local goal is never round a corner the robot would cut", "[core][controller]") {
   SfmController c;
   // An L-shaped path: 1 m east, then north. A wall corner point at (0.75, 0.35) blocks the

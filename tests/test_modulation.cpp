@@ -160,6 +160,20 @@ TEST_CASE("perception tools: entities with attributes, goal, follow target, regi
   CHECK_THAT(o.result, Contains("no region matching 'patient rooms' is in view"));
   o = d.dispatch(call("mark_region", {{"target", "yellow zone"}, {"mode", "ignore"}}), m, &eyes);
   CHECK_THAT(o.result, Contains("mode must be"));
+
+  o = d.dispatch(call("explore", {{"target", 5}}), m, &eyes);
+  CHECK_FALSE(o.ok);
+  CHECK_THAT(o.result, Contains("target must be a string"));
+  CHECK_FALSE(m.explore);
+  o = d.dispatch(call("explore", {{"target", "forklift"}, {"speed", 2}}), m, &eyes);
+  CHECK_FALSE(o.ok);
+  CHECK_THAT(o.result, Contains("speed"));
+  o = d.dispatch(call("explore", nlohmann::json::object()), m, nullptr);  // needs no perception
+  CHECK(o.ok);
+  CHECK(m.explore == std::optional<std::string>(""));
+  o = d.dispatch(call("explore", {{"target", "the forklift"}}), m, nullptr);
+  CHECK(o.ok);
+  CHECK(m.explore == std::optional<std::string>("the forklift"));
 }
 
 TEST_CASE("multi_tool_use.parallel unwraps into its calls", "[vlm][tools]") {
@@ -178,7 +192,7 @@ TEST_CASE("multi_tool_use.parallel unwraps into its calls", "[vlm][tools]") {
 TEST_CASE("the tool schemas are valid OpenAI function tools", "[vlm][tools]") {
   const auto tools = nlohmann::json::parse(lisn::ToolDispatcher::schemasJson());
   REQUIRE(tools.is_array());
-  CHECK(tools.size() == 5);
+  CHECK(tools.size() == 6);
   for (const auto& t : tools) {
     CHECK(t["type"] == "function");
     const std::string name = t["function"]["name"];
@@ -252,13 +266,48 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     obs.instruction = "Go to the forklift carefully. Do not enter areas in yellow line markings.";
     rules.request(obs);
     const Modulation m = rules.wait()->modulation;
+    // The forklift is not in view and no goal is set: explore, the weights one step (5) above
+    // the current defaults 15 and 8 (the last calls of the update: they win).
     CHECK(names(m) == std::vector<std::string>{"update_sfm_param", "update_sfm_param", "update_sfm_param",
-                                               "segment_social_entities", "mark_region", "point_goal!", "update_sfm_param"});
+                                               "segment_social_entities", "mark_region", "point_goal!", "update_sfm_param",
+                                               "explore", "update_sfm_param", "update_sfm_param"});
     CHECK(m.params[0] == std::pair<std::string, double>("max_lin_vel", 0.8));
     REQUIRE(m.regions.size() == 1);
     CHECK(m.regions[0].label == "Forbidden Zone 5");
-    CHECK_FALSE(m.goal);  // the forklift is not in view: no goal made up
+    CHECK_FALSE(m.goal);  // no goal made up
+    CHECK(m.explore == std::optional<std::string>("forklift"));
+    // One value per name, the last call's: careful's 20 and 12 became explore's 20 and 13.
+    CHECK(m.params == std::vector<std::pair<std::string, double>>{
+                          {"max_lin_vel", 0.8}, {"sfm_obstacle_weight", 20.0}, {"sfm_people_weight", 13.0}, {"sfm_goal_weight", 1.0}});
     CHECK(m.entities.size() == 2);
+  }
+  SECTION("a goal set from an earlier view is kept: no explore when the target is out of this one") {
+    lisn::RuleBasedModulator rules;
+    obs.instruction = "Go to the forklift carefully. Do not enter areas in yellow line markings.";
+    obs.navigator.goal = Vec2(0.5, -9.0);
+    rules.request(obs);
+    const Modulation m = rules.wait()->modulation;
+    CHECK_FALSE(m.explore);
+    const std::vector<std::string> called = names(m);
+    CHECK(called.back() == "update_sfm_param");
+    CHECK(std::count(called.begin(), called.end(), "explore") == 0);
+  }
+  SECTION("a person never seen is waited for; one followed and lost is looked for") {
+    lisn::RuleBasedModulator rules;
+    struct Blind final : lisn::PerceptionTools {
+      std::vector<lisn::PerceivedInstance> segment(std::span<const std::string>) override { return {}; }
+      lisn::PerceivedPoints point(std::string_view) override { return {.reason = "nothing in view"}; }
+    } nobody;
+    obs.perception = &nobody;
+    obs.instruction = "Follow the nurse";
+    rules.request(obs);
+    CHECK_FALSE(rules.wait()->modulation.explore);
+    obs.navigator.follow = lisn::NavigatorReport::Follow{.target_id = 2, .label = "nurse", .in_view = false, .last_seen_s = 3.0};
+    rules.request(obs);
+    CHECK(rules.wait()->modulation.explore == std::optional<std::string>("nurse"));
+    obs.navigator.follow->in_view = true;  // the tracker still has her: nothing to look for
+    rules.request(obs);
+    CHECK_FALSE(rules.wait()->modulation.explore);
   }
   SECTION("an instruction it cannot parse: a clear note and stand still") {
     lisn::RuleBasedModulator rules;

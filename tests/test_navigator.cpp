@@ -4,6 +4,7 @@
 // registry, the one error type, and the tool schemas generated from the specs they enforce.
 #include "lisn/modulation/tools.hpp"
 #include "lisn/nav/candidate_scorer.hpp"
+#include "lisn/nav/explorer.hpp"
 #include "lisn/nav/methods.hpp"
 #include "lisn/nav/navigator.hpp"
 #include "lisn/nav/social_force_loop.hpp"
@@ -249,4 +250,126 @@ TEST_CASE("an avoided region keeps the robot's body out, for the planner and the
   // the whole west edge (20), the south edge for x ≤ 5.6 (17 of 4.0, 4.1, …), the north edge
   // walked from (6, 6) for x ≤ 5.6 (16 of 5.9, 5.8, …, 4.1), none of the east edge (≥ 2.5 m).
   CHECK(seen == 1 + 20 + 17 + 16);
+}
+
+TEST_CASE("marks follow what perception has: dropped after 1 s out of view, back when seen again", "[nav][issue16]") {
+  auto nav = roomNavigator();
+  lisn::Modulation m;
+  m.entities.push_back({.target_id = 5, .label = "nurse"});
+  const lisn::RobotState robot{{Vec2(2, 2), 0.0}, 0.0, 0.0};
+  const lisn::TrackedObject seen[] = {{5, Vec2(6, 6)}};
+  nav.apply(reply(m), {.robot = robot, .tracks = seen});
+  REQUIRE(nav.costmap().social().entity(5) != nullptr);
+  nav.tick({.time_s = 0.9, .robot = robot});  // out of view 0.9 s: kept, where last seen
+  REQUIRE(nav.costmap().social().entity(5) != nullptr);
+  CHECK(nav.costmap().social().entity(5)->position == Vec2(6, 6));
+  nav.tick({.time_s = 1.1, .robot = robot});  // 1.1 s: dropped
+  CHECK(nav.costmap().social().entity(5) == nullptr);
+  const lisn::TrackedObject again[] = {{5, Vec2(7, 3)}};
+  nav.tick({.time_s = 2.0, .robot = robot, .tracks = again});  // seen again: back, where she is
+  REQUIRE(nav.costmap().social().entity(5) != nullptr);
+  CHECK(nav.costmap().social().entity(5)->position == Vec2(7, 3));
+  // A mark on an id perception never had is refused with a note.
+  lisn::Modulation unknown;
+  unknown.entities.push_back({.target_id = 9, .label = "ghost"});
+  const auto& e = nav.apply(reply(unknown), {.time_s = 2.0, .robot = robot});
+  REQUIRE(e.notes.size() == 1);
+  CHECK(e.notes[0] == "entity 'ghost': no person or object has id 9");
+}
+
+TEST_CASE("a follow target lost from view: the robot goes where she was heading, and the slow loop is told", "[nav][issue16]") {
+  auto nav = roomNavigator();
+  lisn::Modulation m;
+  m.follow = lisn::FollowTarget{.target_id = 3, .label = "doctor", .band = {.d_min = 1.5, .d_max = 2.5}};
+  const lisn::RobotState robot{{Vec2(2, 2), 0.0}, 0.0, 0.0};
+  // Seen at (4, 5) walking +x at 1 m/s, at t = 0.
+  const lisn::TrackedObject tracks[] = {{3, Vec2(4, 5)}};
+  const lisn::TrackedPerson people[] = {{3, Vec2(4, 5), Vec2(1, 0)}};
+  nav.schedule(reply(m), 0.0);
+  nav.tick({.time_s = 0.0, .robot = robot, .people = people, .tracks = tracks});
+  lisn::NavigatorReport r = nav.report(0.0);
+  REQUIRE(r.follow);
+  CHECK(r.follow->in_view);
+  CHECK(r.describe(0.0) == "Follow target doctor (#3): in view at (4.0, 5.0).\n");
+  // Gone from view at t = 2 (2 s: lost). The goal is her last position + velocity × 2 s.
+  nav.tick({.time_s = 2.0, .robot = robot});
+  REQUIRE(nav.plan().ok());
+  CHECK((nav.plan().path.back() - Vec2(6, 5)).norm() < 0.1);
+  // At t = 5 the look-ahead stops at 3 s: (7, 5).
+  nav.tick({.time_s = 5.0, .robot = robot});
+  REQUIRE(nav.plan().ok());
+  CHECK((nav.plan().path.back() - Vec2(7, 5)).norm() < 0.1);
+  r = nav.report(5.0);
+  REQUIRE(r.follow);
+  CHECK_FALSE(r.follow->in_view);
+  CHECK(r.follow->last_seen_s == 0.0);
+  CHECK(r.describe(5.0) == "Follow target doctor (#3): not in view for 5.0 s, last seen at (4.0, 5.0).\n");
+  // Once there and still not in view: as without a follow target (no goal: hold).
+  const lisn::RobotState there{{Vec2(7, 5), 0.0}, 0.0, 0.0};
+  nav.tick({.time_s = 6.0, .robot = there});
+  const auto cmd = nav.tick({.time_s = 6.1, .robot = there});
+  CHECK(cmd.linear == 0.0);
+}
+
+TEST_CASE("explore mode: a modulation turns it on, a goal turns it off, the report says so", "[nav][issue16]") {
+  auto nav = roomNavigator();
+  const lisn::RobotState robot{{Vec2(2, 5), 0.0}, 0.0, 0.0};
+  lisn::Modulation look;
+  look.explore = "forklift";
+  const auto& e = nav.apply(reply(look), {.robot = robot});
+  CHECK(e.summary == "explore:forklift");
+  CHECK(nav.explorer().active());
+  CHECK(nav.report(0.0).exploring == std::optional<std::string>("forklift"));
+  CHECK(nav.report(0.0).describe(0.0) == "Exploring, looking for: forklift.\n");
+  lisn::Modulation go;
+  go.goal = Vec2(8, 5);
+  nav.apply(reply(go), {.robot = robot});
+  CHECK_FALSE(nav.explorer().active());
+  CHECK(nav.report(0.0).goal == std::optional<Vec2>(Vec2(8, 5)));
+  // Explore with a goal in the same modulation: the goal wins.
+  look.goal = Vec2(3, 3);
+  nav.apply(reply(look), {.robot = robot});
+  CHECK_FALSE(nav.explorer().active());
+}
+
+TEST_CASE("the explorer faces where a view would show most of what no view has, and counts only views sent", "[nav][issue16]") {
+  // A 20 m × 4 m corridor; the robot in its middle faces east (+x) and was shown that way.
+  lisn::StaticGeometry box;
+  const Vec2 c[4] = {Vec2(0, 0), Vec2(20, 0), Vec2(20, 4), Vec2(0, 4)};
+  for (int i = 0; i < 4; ++i) box.segments.push_back({c[i], c[(i + 1) % 4]});
+  const auto grid = lisn::GridGeometry::covering(Vec2(-0.5, -0.5), Vec2(20.5, 4.5), 0.05);
+  lisn::LayeredCostmap map(grid, box, {.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0});
+  map.update();
+  const Vec2 at(10, 2);
+  std::vector<Vec2> scan;
+  for (int b = 0; b < 720; ++b) {  // each beam to the first wall, analytic
+    const Vec2 d = lisn::unitFromAngle(lisn::kTwoPi * b / 720);
+    double r = 30.0;
+    if (d.x() > 1e-12) r = std::min(r, (20 - at.x()) / d.x());
+    if (d.x() < -1e-12) r = std::min(r, -at.x() / d.x());
+    if (d.y() > 1e-12) r = std::min(r, (4 - at.y()) / d.y());
+    if (d.y() < -1e-12) r = std::min(r, -at.y() / d.y());
+    scan.push_back(at + r * d);
+  }
+  lisn::Explorer ex(grid);
+  ex.observe({at, scan, 30.0, 0.0}, 0.0);
+  CHECK(ex.seenCells() == 0);  // not active: nothing
+  ex.start();                  // the view that showed nothing counts
+  ex.observe({at, scan, 30.0, 0.0}, 0.0);
+  const std::size_t first = ex.seenCells();
+  CHECK(first > 100);
+  ex.observe({at, scan, 30.0, 0.1}, 0.0);  // no view sent since: nothing new counts
+  CHECK(ex.seenCells() == first);
+  const auto g = ex.goal(map, {at, 0.0}, 0.0);
+  REQUIRE(g);
+  REQUIRE(g->yaw);
+  CHECK(std::abs(*g->yaw) > lisn::kPi / 2);  // west: the unseen half
+  CHECK(map.costAt(g->position) < lisn::cost::kInscribed);
+  // Shown the west too: the next scan marks it.
+  ex.viewSent(1.0);
+  ex.observe({at, scan, 30.0, 1.0}, lisn::kPi);
+  CHECK(ex.seenCells() > first + 100);
+  ex.stop();
+  CHECK(ex.seenCells() == 0);
+  CHECK_FALSE(ex.goal(map, {at, 0.0}, 2.0));
 }

@@ -137,6 +137,41 @@ TEST_CASE("start or goal in an obstacle: snapped within the bound, else a reason
   CHECK(std::string(lisn::toString(PlanStatus::kGoalBlocked)) == "goal_blocked");
 }
 
+TEST_CASE("an impassable goal is approached: the cheapest of path + 10 × distance, not the nearest cell", "[core][planner]") {
+  // A wall down x = 5 from y = 0 to y = 9 (the way round is by the top, y > 9). The goal is
+  // 0.1 m east of it: the nearest passable cell is on the east side, 0.35 m from the wall
+  // face, but reached from the west only by a 9 m detour; the west side's cell is 0.25 m
+  // farther from the goal. Approached, the plan ends on the west side.
+  lisn::StaticGeometry scene;
+  scene.segments.push_back({Vec2(5.0, 0.0), Vec2(5.0, 9.0)});
+  LayeredCostmap map(fine(), scene);
+  lisn::AStarPlanner planner;  // snap_radius 1 m, snap_penalty 10
+  const Vec2 start(2.0, 5.0), goal(5.1, 5.0);
+  const auto r = planner.plan(map, start, goal);
+  REQUIRE(r.ok());
+  CHECK(r.goal_snapped);
+  CHECK(r.path.back().x() < 5.0);               // the robot's side
+  CHECK((r.path.back() - goal).norm() <= 1.0);  // within the snap radius
+  CHECK(pathLength(r.path) < 4.0);              // no detour round the top
+  // By an independent route: plan to every passable cell of the disc and take the least
+  // cost + 10 × distance. The approach's objective must equal it.
+  double best = std::numeric_limits<double>::infinity();
+  const GridGeometry g = map.geometry();
+  for (int y = 0; y < g.height; ++y)
+    for (int x = 0; x < g.width; ++x) {
+      const Vec2 c = g.cellCenter({x, y});
+      const double d = (c - goal).norm();
+      if (d > 1.0 || map.cost({x, y}) >= lisn::cost::kInscribed) continue;
+      const auto to = planner.plan(map, start, c);
+      if (to.ok()) best = std::min(best, to.cost + 10.0 * d);
+    }
+  CHECK_THAT(r.cost + 10.0 * (r.path.back() - goal).norm(), WithinAbs(best, 1e-9));
+  // The nearest passable cell, east, is what a plain snap would have taken.
+  const auto east = planner.plan(map, Vec2(8.0, 5.0), goal);
+  REQUIRE(east.ok());
+  CHECK(east.path.back().x() > 5.0);  // from the east, the east side
+}
+
 TEST_CASE("an enclosed goal gives no_path, not a crash", "[core][planner]") {
   lisn::StaticGeometry scene;
   for (const auto& [a, b] : {std::pair{Vec2(6, 6), Vec2(9, 6)}, {Vec2(9, 6), Vec2(9, 9)}, {Vec2(9, 9), Vec2(6, 9)},

@@ -114,6 +114,25 @@ TEST_CASE("task files: geometry that cannot be right", "[sim][tasks]") {
   t = followDoctor();
   t["success"] = {{"forbidden", {"Operating Theatre"}}};
   CHECK_THAT(loadError(t, "region.json"), Contains("/success/forbidden/0: no region of the scene has the label or category 'Operating Theatre'"));
+
+  t = followDoctor();
+  t["success"] = {{"goal", {{"object", "crash cart"}}}};
+  CHECK_THAT(loadError(t, "object.json"), Contains("/success/goal/object: no object of the scene is named 'crash cart'"));
+}
+
+TEST_CASE("a success goal on an object: within radius_m of its footprint", "[sim][tasks]") {
+  // Forklift Carefully's: 1 m of the pallet jack's footprint, a 1.6 m × 0.7 m box centred at
+  // (-0.28, -9.48): x in [-1.08, 0.52], y in [-9.83, -9.13].
+  const lisn::sim::Task careful = lisn::sim::findTask("forklift_careful");
+  REQUIRE(careful.success.goal);
+  const lisn::SuccessSpec::Goal& goal = *careful.success.goal;
+  CHECK(goal.object == std::optional<std::string>("pallet_jack"));
+  REQUIRE(goal.object_footprint.size() == 4);
+  CHECK(goal.reachedBy(lisn::Vec2(1.5, -9.48)));         // 0.98 m east of the east face
+  CHECK_FALSE(goal.reachedBy(lisn::Vec2(1.55, -9.48)));  // 1.03 m
+  CHECK(goal.reachedBy(lisn::Vec2(-0.28, -8.2)));        // 0.93 m north of the north face
+  CHECK(goal.reachedBy(lisn::Vec2(-0.28, -9.48)));       // inside
+  CHECK_FALSE(goal.reachedBy(lisn::Vec2(0.52 + 0.8, -9.13 + 0.8)));  // 1.13 m from the corner
 }
 
 TEST_CASE("scene files: regions that do not close, duplicate names, bad JSON", "[sim][tasks]") {

@@ -169,7 +169,7 @@ TEST_CASE("the request: model, roles in order, the view as a JPEG of the configu
   const lisn::sim::Image decoded = lisn::sim::decodeImage(view->jpeg);
   CHECK(decoded.width == 320);
   CHECK(decoded.height == 240);
-  CHECK(r["tools"].size() == 5);
+  CHECK(r["tools"].size() == 6);
   for (const auto& t : r["tools"]) CHECK(t["function"]["parameters"]["type"] == "object");
   CHECK(server.auth()[0] == std::string("Bearer ") + kKey);
 }
@@ -394,7 +394,7 @@ TEST_CASE("realtime clock: a slow reply's tool calls still see its own request's
   const auto requests = server.requests();
   REQUIRE(requests.size() >= 3);  // the first exchange's two rounds, and newer requests
   const json first = json::parse(requests[0]), answer = json::parse(requests[1]);
-  CHECK(first["messages"].back()["content"][0]["text"] == "Current view at t = 0.000000 s.");
+  CHECK(first["messages"].back()["content"][0]["text"] == "Current view at t = 0.000000 s.\nNo goal: the robot holds its position.\n");
   CHECK(answer["messages"].back()["role"] == "tool");
   CHECK(answer["messages"].back()["content"] == "marked Doctor_1 (#1, doctor)");  // seen from the start pose
   CHECK(r.sim_time_s >= 0.9);

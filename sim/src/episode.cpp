@@ -35,7 +35,7 @@ Vec2 jitter(Rng& rng, const Scene& scene, const Vec2& c, double r, double cleara
 }
 
 bool goalReached(const SuccessSpec::Goal& goal, const std::vector<const NamedRegion*>& regions, const Vec2& p) {
-  if (goal.point && (p - *goal.point).norm() <= goal.radius) return true;
+  if (goal.reachedBy(p)) return true;
   for (const NamedRegion* r : regions)
     if (containsPoint(r->polygon, p)) return true;
   return false;
@@ -144,17 +144,25 @@ struct DrainOnExit {
   }
 };
 
-// Fills `tracks` with every person and object by id (what marks attach to) and `people` with
-// those the robot perceives: within range and in line of sight.
+// What perception has this tick: the people within range and in line of sight (`people`, for
+// the SFM, and `tracks`, by id, for the marks) and the dynamic objects of which the centre or a
+// corner is (`tracks`). Nothing is known through walls: the navigator remembers the rest.
 void perceive(const World& world, const Vec2& at, double range, std::vector<TrackedObject>& tracks,
               std::vector<TrackedPerson>& people) {
   tracks.clear();
   people.clear();
+  auto sees = [&](const Vec2& p) { return (p - at).norm() <= range && world.lineOfSight(at, p); };
   for (const PedestrianState& p : world.pedestrians()) {
+    if (!sees(p.position)) continue;
     tracks.push_back({p.id, p.position});
-    if ((p.position - at).norm() <= range && world.lineOfSight(at, p.position)) people.push_back({p.id, p.position, p.velocity});
+    people.push_back({p.id, p.position, p.velocity});
   }
-  for (const DynamicObjectState& o : world.dynamicObjects()) tracks.push_back({o.id, o.pose.position});
+  for (const DynamicObjectState& o : world.dynamicObjects()) {
+    bool seen = sees(o.pose.position);
+    for (std::size_t k = 0; !seen && k < o.spec->footprint.size(); ++k)
+      seen = sees(o.pose.position + rotate(o.spec->footprint[k], o.pose.yaw));
+    if (seen) tracks.push_back({o.id, o.pose.position});
+  }
 }
 
 void recordSample(EpisodeRecord& rec, const World& world, double t, const RobotState& robot) {
@@ -276,8 +284,10 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       obs.instruction = task.instruction;
       obs.robot = robot;
       obs.params = &nav.params();
+      obs.navigator = nav.report(t);
       eyes->look(world, method.numbered_candidates, t, obs, result.views);
       modulator->request(obs);
+      nav.viewSent(t);
       // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
       // the request runs on while the sim goes on at wall speed (polled below).
       if (config.clock == Clock::kRealtime) {

@@ -59,7 +59,7 @@ std::optional<std::string> successRegionProblem(const Task& task, const Feasibil
     return !isForbidden(task, p) && staticClearance(task.scene, p) >= need && footprintClearance(footprints, p) >= need;
   };
   auto inGoal = [&](const Vec2& p) {
-    if (goal.point && (p - *goal.point).norm() <= goal.radius) return true;
+    if (goal.reachedBy(p)) return true;
     for (const NamedRegion* r : regions)
       if (containsPoint(r->polygon, p)) return true;
     return false;
@@ -73,6 +73,7 @@ std::optional<std::string> successRegionProblem(const Task& task, const Feasibil
       if (const Vec2 p = s.bounds_min + kStep * Vec2(i, j); inGoal(p) && legal(p)) return std::nullopt;
   std::string where = goal.point ? "within " + std::to_string(goal.radius) + " m of " + fmt(*goal.point) : "";
   if (goal.region) where += (where.empty() ? "in " : " or in ") + *goal.region;
+  if (goal.object) where += (where.empty() ? "within " : " or within ") + std::to_string(goal.radius) + " m of " + *goal.object;
   return "no pose " + where + " leaves the robot " + std::to_string(o.clearance_m) +
          " m of clearance outside the forbidden regions: the success region cannot be reached legally";
 }

@@ -239,13 +239,13 @@ PointAnswer Perception::point(const CameraFrame& frame, std::span<const Pedestri
   a.instance_id = best->instance_id;
   a.name = best->name;
   // Candidate pixels: a region's own floor; for people and objects, the bottom pixel of each
-  // of their columns — their foot on the floor — whose point is then pulled toward the camera
-  // by kStandOff along the pixel's ray (RoboPoint's "free space in front of" the target): the
-  // robot's radius and a cell, so that the robot ends at the target (0.7 m, with the
-  // controller's tolerance, left it 1.0–1.25 m from a desk's centre), and the goal is on the
-  // floor it can see rather than inside the object, whose far side the LiDAR has not seen.
+  // of their columns — their foot on the floor. An object's point is on its seen face: the
+  // planner approaches a goal on an obstacle from the side it was seen from (planner.hpp), so
+  // the robot ends at the object. A person's is pulled toward the camera by kPersonStandOff
+  // along the pixel's ray (RoboPoint's "free space in front of" the target): people are not
+  // obstacles in the costmap, and the robot must not be sent onto their feet.
   const int W = frame.spec.width, H = frame.spec.height;
-  constexpr double kStandOff = 0.4;  // m
+  constexpr double kPersonStandOff = 0.4;  // m
   std::vector<std::pair<int, int>> candidates;
   if (best->is_region) {
     for (const MaskRun& run : best->mask)
@@ -276,7 +276,7 @@ PointAnswer Perception::point(const CameraFrame& frame, std::span<const Pedestri
     const std::size_t i = frame.index(static_cast<int>(u), static_cast<int>(v));
     if (!std::isfinite(frame.depth[i])) continue;
     double depth = frame.depth[i];
-    if (!best->is_region) depth = std::max(0.3, depth - kStandOff);
+    if (best->is_person) depth = std::max(0.3, depth - kPersonStandOff);
     a.image_points.emplace_back(u / W, v / H);
     a.world_points.push_back(frame.pixelToWorld(u, depth));
   }

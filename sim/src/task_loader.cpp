@@ -407,6 +407,23 @@ bool regionNamed(const Scene& s, const std::string& name) {
   return std::any_of(s.regions.begin(), s.regions.end(), [&](const NamedRegion& r) { return r.label == name || r.category == name; });
 }
 
+// The footprint, map frame, of the object a success goal names: a static object, or a
+// dynamic one that stands still (a moving footprint would make success depend on when).
+std::vector<Vec2> objectFootprint(const Scene& s, const std::string& name, const Node& at) {
+  for (const SceneObject& o : s.objects)
+    if (o.name == name) return o.polygon;
+  for (const DynamicObjectSpec& o : s.dynamic_objects) {
+    if (o.name != name) continue;
+    if (o.speed != 0.0)
+      at.problem("'" + name + "' moves (speed_mps " + std::to_string(o.speed) +
+                 "): a success goal on a moving object is not supported; use a point or a region");
+    std::vector<Vec2> out;
+    for (const Vec2& v : o.footprint) out.push_back(o.start.position + rotate(v, o.start.yaw));
+    return out;
+  }
+  at.problem("no object of the scene is named '" + name + "'");
+}
+
 Task parseTask(const Json& root, const std::string& file, const std::filesystem::path& path) {
   const Node n{root, "", file};
   n.object({"title", "instruction", "scene", "scenarios", "repeats", "timeout_s", "success"},
@@ -436,14 +453,18 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
   sc.object({}, {"goal", "forbidden", "follow", "max_collisions"});
   if (sc.has("goal")) {
     const Node g = sc.at("goal");
-    g.object({}, {"point", "region", "radius_m"});
+    g.object({}, {"point", "region", "object", "radius_m"});
     SuccessSpec::Goal goal;
     if (g.has("point")) goal.point = g.at("point").vec2();
     if (g.has("region")) {
       goal.region = g.at("region").string();
       if (!regionNamed(t.scene, *goal.region)) g.at("region").problem("no region of the scene has this label or category");
     }
-    if (!goal.point && !goal.region) g.problem("a goal needs a 'point' or a 'region'");
+    if (g.has("object")) {
+      goal.object = g.at("object").string();
+      goal.object_footprint = objectFootprint(t.scene, *goal.object, g.at("object"));
+    }
+    if (!goal.point && !goal.region && !goal.object) g.problem("a goal needs a 'point', a 'region' or an 'object'");
     if (g.has("radius_m")) goal.radius = g.at("radius_m").number(0.05, 20.0, "m");
     t.success.goal = goal;
   }

@@ -137,6 +137,28 @@ std::vector<ToolCall> RuleBasedModulator::plan(const InstructionIntent& in) {
   return calls;
 }
 
+// The target is not in view. What the fast loop still knows is kept: a goal set from an
+// earlier view, a follow target in view of the tracker. Otherwise explore (called once: explore
+// mode goes on until a goal or a follow target is set), and, as the prompt says for exploring,
+// raise the obstacle and people weights one step (the envelope's) above the current ones, at
+// every update: the last call of the update, it wins over the manner's setting.
+std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& in, bool target_missing,
+                                                      const Observation& obs) const {
+  std::vector<ToolCall> calls;
+  const NavigatorReport& nav = obs.navigator;
+  // A person not seen yet may walk into view: wait for them. One followed and lost is
+  // looked for (the fast loop first goes to where they were heading).
+  const bool person_never_seen = !in.follow.empty() && !nav.follow;
+  const bool following_in_view = nav.follow && nav.follow->in_view;
+  if (!target_missing || person_never_seen || following_in_view || (in.follow.empty() && nav.goal)) return calls;
+  const ControllerParams current = obs.params ? *obs.params : ControllerParams{};
+  auto raised = [&](const char* name) { return std::min(100.0, getParam(current, name) + dispatcher_.envelope().max_weight_step); };
+  if (!nav.exploring) calls.push_back({"", "explore", args({{"target", in.follow.empty() ? in.go_to : in.follow}})});
+  for (const char* w : {"sfm_obstacle_weight", "sfm_people_weight"})
+    calls.push_back({"", "update_sfm_param", args({{"param_name", w}, {"value", raised(w)}})});
+  return calls;
+}
+
 Modulation RuleBasedModulator::compute(const Observation& obs) {
   if (parsed_for_ != obs.instruction || call_counter_ == 0) {
     intent_ = parseInstruction(obs.instruction);
@@ -147,7 +169,13 @@ Modulation RuleBasedModulator::compute(const Observation& obs) {
   if (!intent_.understood())
     m.notes.push_back("rules: could not understand the instruction \"" + obs.instruction +
                       "\" (no follow, go-to, avoid or stay-in intent); holding position");
+  bool target_missing = false;  // the go-to or follow target is not in view
   for (ToolCall c : plan(intent_)) {
+    c.id = "rules-" + std::to_string(++call_counter_);
+    const ToolOutcome o = dispatcher_.dispatch(c, m, obs.perception);
+    if (!o.ok && (c.name == "point_goal" || c.name == "set_follow_target")) target_missing = true;
+  }
+  for (ToolCall c : searchCalls(intent_, target_missing, obs)) {
     c.id = "rules-" + std::to_string(++call_counter_);
     dispatcher_.dispatch(c, m, obs.perception);
   }

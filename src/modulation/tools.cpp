@@ -307,6 +307,23 @@ Reply markRegion(const ToolCallContext& ctx) {
   return Reply::applied(std::string(mode == RegionMode::kAvoid ? "avoiding " : "preferring ") + marked);
 }
 
+// explore: Look for a target that is not in view: the robot goes to the nearest place it has
+// not seen from yet and faces it, until a goal or a follow target is set.
+Reply explore(const ToolCallContext& ctx) {
+  const Json& args = ctx.args;
+  std::string error;
+  if (unknownKeys(args, {"target"}, error)) return Reply::rejected(error);
+  std::string target;
+  if (args.contains("target")) {
+    if (!args["target"].is_string()) return Reply::rejected("target must be a string");
+    target = args["target"].get<std::string>();
+  }
+  if (target.size() > 200) return Reply::rejected("target is longer than 200 characters");
+  ctx.m.explore = target;
+  return Reply::applied("exploring" + (target.empty() ? std::string() : " for " + target) +
+                        ": the robot goes to the nearest place it has not seen yet, until a goal or a follow target is set");
+}
+
 struct Tool {
   std::string_view name;
   Reply (*handle)(const ToolCallContext&);
@@ -316,7 +333,8 @@ constexpr Tool kTools[] = {{"update_sfm_param", updateSfmParam},
                            {"segment_social_entities", segmentSocialEntities},
                            {"point_goal", pointGoal},
                            {"set_follow_target", setFollowTarget},
-                           {"mark_region", markRegion}};
+                           {"mark_region", markRegion},
+                           {"explore", explore}};
 constexpr Tool kAliases[] = {{"segment_social_entities_from_name", segmentSocialEntities}};
 
 // The tool schemas, from the controller's parameter specs, the social-entity limits and the
@@ -386,6 +404,13 @@ Json schemas(const SafetyEnvelope& env) {
                             {"mode", {{"type", "string"}, {"enum", {"avoid", "prefer"}}}},
                             {"cost", {{"type", "integer"}, {"minimum", 1}, {"maximum", cost::kLethal}}}}},
                           {"required", {"target", "mode"}},
+                          {"additionalProperties", false}}));
+  out.push_back(function("explore",
+                         "Look for a target that is not in view: the robot goes to the nearest place it has not seen yet "
+                         "and faces the unseen side, until point_goal or set_follow_target succeeds.",
+                         {{"type", "object"},
+                          {"properties", {{"target", {{"type", "string"}, {"description", "what to look for"}}}}},
+                          {"required", Json::array()},
                           {"additionalProperties", false}}));
   return out;
 }

@@ -174,6 +174,7 @@ class Exchange {
     messages.push_back({{"role", "user"}, {"content", obs.instruction}});
     for (const Json& h : history_) messages.push_back(h);
     std::string caption = "Current view at t = " + std::to_string(obs.time_s) + " s.";
+    if (config_.method == VlmConfig::Method::kModulator) caption += "\n" + obs.navigator.describe(obs.time_s);
     if (config_.method == VlmConfig::Method::kVlmNav) {
       caption += " The numbered red rays are the actions you can take:";
       for (const CandidateAction& a : vlmNavCandidates(obs, config_.vlm_nav)) caption += " " + std::to_string(a.number);

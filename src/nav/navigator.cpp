@@ -14,23 +14,57 @@ Navigator::Navigator(const GridGeometry& grid, const StaticGeometry& static_map,
       costmap_(grid, static_map, config_.inflation),
       planner_(config_.planner, config_.plan_goal_tolerance_m),
       controller_(config_.controller),
-      loop_(std::move(loop)) {
+      loop_(std::move(loop)),
+      explorer_(grid, config_.explore) {
   if (!loop_) throw Error("Navigator needs a fast loop");
   controller_.reserve(config_.reserve_people, config_.reserve_scan_points);
   obstacle_points_.reserve(config_.reserve_scan_points);
+  sightings_.reserve(config_.reserve_people + 8);
+  marks_.reserve(config_.reserve_people + 8);
 }
 
-std::optional<Vec2> Navigator::trackedPosition(const NavInput& in, int id) const {
-  for (const TrackedObject& t : in.tracks)
-    if (t.id == id) return t.position;
-  return std::nullopt;
+const Navigator::Sighting* Navigator::lastSeen(int id) const {
+  for (const Sighting& s : sightings_)
+    if (s.id == id) return &s;
+  return nullptr;
 }
 
-void Navigator::markTracked(int id) {
-  if (std::find(entity_targets_.begin(), entity_targets_.end(), id) == entity_targets_.end()) entity_targets_.push_back(id);
+void Navigator::remember(const NavInput& in) {
+  for (const TrackedObject& t : in.tracks) {
+    Vec2 velocity = Vec2::Zero();
+    for (const TrackedPerson& p : in.people)
+      if (p.id == t.id) velocity = p.velocity;
+    auto it = std::find_if(sightings_.begin(), sightings_.end(), [&](const Sighting& s) { return s.id == t.id; });
+    if (it == sightings_.end()) sightings_.push_back({t.id, t.position, velocity, in.time_s});
+    else it->position = t.position, it->velocity = velocity, it->at_s = in.time_s;
+  }
+}
+
+void Navigator::keepMark(const SocialEntity& e) {
+  auto it = std::find_if(marks_.begin(), marks_.end(), [&](const SocialEntity& m) { return m.id == e.id; });
+  if (it == marks_.end()) marks_.push_back(e);
+  else *it = e;
+}
+
+// A mark follows its id while perception has it, and is dropped from the costmap once the id
+// has been out of perception for entity_timeout_s (it comes back when the id is seen again).
+void Navigator::refreshMarks(const NavInput& in) {
+  SocialLayer& social = costmap_.social();
+  for (const SocialEntity& mark : marks_) {
+    const Sighting* seen = lastSeen(mark.id);
+    const bool fresh = seen && in.time_s - seen->at_s <= config_.entity_timeout_s + 1e-9;
+    if (!fresh) {
+      social.removeEntity(mark.id);
+    } else if (!social.moveEntity(mark.id, seen->position)) {
+      SocialEntity back = mark;
+      back.position = seen->position;
+      social.setEntity(back);  // validated when it was first set
+    }
+  }
 }
 
 const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavInput& in) {
+  remember(in);  // what perception has now counts, for a call outside tick() too
   ModulationEvent ev;
   ev.requested_at_s = reply.requested_at_s;
   ev.applied_at_s = in.time_s;
@@ -48,36 +82,41 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
     }
   }
   if (m.replace_entities) {
-    for (int id : entity_targets_) costmap_.social().removeEntity(id);
-    entity_targets_.clear();
+    for (const SocialEntity& mark : marks_) costmap_.social().removeEntity(mark.id);
+    marks_.clear();
   }
+  // A mark goes on an id perception has had (the request's view is older than this tick).
+  auto setMark = [&](const SocialEntity& e) {
+    costmap_.social().setEntity(e);
+    keepMark(e);
+  };
   for (const EntityMark& e : m.entities) {
-    const auto at = trackedPosition(in, e.target_id);
-    if (!at) {
+    const Sighting* seen = lastSeen(e.target_id);
+    if (!seen) {
       ev.notes.push_back("entity '" + e.label + "': no person or object has id " + std::to_string(e.target_id));
       continue;
     }
     try {
-      costmap_.social().setEntity({.id = e.target_id, .position = *at, .cost_value = e.cost_value,
-                                   .inflation_radius = e.inflation_radius, .decay_rate = e.decay_rate});
-      markTracked(e.target_id);
+      setMark({.id = e.target_id, .position = seen->position, .cost_value = e.cost_value,
+               .inflation_radius = e.inflation_radius, .decay_rate = e.decay_rate});
       summary << "entity:" << e.label << "#" << e.target_id << " ";
     } catch (const std::invalid_argument& err) {
       ev.notes.push_back(std::string("entity '") + e.label + "': " + err.what());
     }
   }
   if (m.follow) {
-    const auto at = trackedPosition(in, m.follow->target_id);
-    if (!at) {
+    const Sighting* seen = lastSeen(m.follow->target_id);
+    if (!seen) {
       ev.notes.push_back("follow target '" + m.follow->label + "': no person has id " + std::to_string(m.follow->target_id));
     } else {
       follow_ = m.follow;
-      SocialEntity band_entity{.id = m.follow->target_id, .position = *at,
+      lost_target_searched_ = false;
+      explorer_.stop(), explore_for_.reset();
+      SocialEntity band_entity{.id = m.follow->target_id, .position = seen->position,
                                .inflation_radius = std::min(5.0, m.follow->band.d_max + 1.0)};
       band_entity.band = SocialEntity::Band{.d_min = m.follow->band.d_min, .d_max = m.follow->band.d_max};
       try {
-        costmap_.social().setEntity(band_entity);
-        markTracked(m.follow->target_id);
+        setMark(band_entity);
       } catch (const std::invalid_argument& err) {
         ev.notes.push_back(std::string("follow band: ") + err.what());
       }
@@ -111,7 +150,15 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
   if (m.goal) {
     const auto [taken, word] = loop_->takeGoal(NavGoal{*m.goal, m.goal_yaw}, in, config_.robot_radius_m);
     goal_ = taken;
+    explorer_.stop(), explore_for_.reset();
     summary << word << ":(" << taken.position.x() << "," << taken.position.y() << ") ";
+  } else if (m.explore && !m.follow) {
+    // Explore until a goal or a follow target is set; what was seen so far stays seen.
+    goal_.reset();
+    explorer_.start();
+    explorer_.observe(in.scan, in.robot.pose.yaw);
+    explore_for_ = *m.explore;
+    summary << "explore:" << *m.explore << " ";
   }
   ev.summary = summary.str();
   if (!ev.summary.empty()) ev.summary.pop_back();
@@ -182,30 +229,71 @@ Vec2 Navigator::followGoal(const Vec2& target, const Vec2& robot, double distanc
   return best.value_or(straight);
 }
 
-TickGoal Navigator::tickGoal(const NavInput& in) const {
+// The tick's goal. A follow target in view (or seen within entity_timeout_s): hold inside its
+// band, else approach its middle. Lost longer: go to where it was heading when last seen; once there, as
+// without a follow target: the explore frontier when explore mode is on, else the goal, else hold.
+TickGoal Navigator::tickGoal(const NavInput& in) {
   TickGoal g;
-  if (goal_) g.position = goal_->position, g.yaw = goal_->yaw;
-  if (!follow_) return g;
-  const auto at = trackedPosition(in, follow_->target_id);
-  if (!at) return g;
   const Vec2 here = in.robot.pose.position;
-  g.follow_id = follow_->target_id;
-  g.band = follow_->band;
-  const double d_mid = 0.5 * (follow_->band.d_min + follow_->band.d_max);
-  const bool in_band = (here - *at).norm() <= follow_->band.d_max && seesAcross(here, *at);
-  g.position = in_band ? here : followGoal(*at, here, d_mid);
-  g.yaw = angleOf(*at - here);
+  if (follow_) {
+    const Sighting* seen = lastSeen(follow_->target_id);
+    const bool fresh = seen && in.time_s - seen->at_s <= config_.entity_timeout_s + 1e-9;
+    if (fresh) {
+      lost_target_searched_ = false;
+      g.follow_id = follow_->target_id;
+      g.band = follow_->band;
+      const double d_mid = 0.5 * (follow_->band.d_min + follow_->band.d_max);
+      const bool in_band = (here - seen->position).norm() <= follow_->band.d_max && seesAcross(here, seen->position);
+      g.position = in_band ? here : followGoal(seen->position, here, d_mid);
+      g.yaw = angleOf(seen->position - here);
+      return g;
+    }
+    if (seen && !lost_target_searched_) {
+      const double ahead = std::min(in.time_s - seen->at_s, config_.lost_target_horizon_s);
+      const Vec2 where = seen->position + seen->velocity * ahead;  // where it was heading
+      if ((where - here).norm() > config_.last_seen_reached_m) {
+        g.position = where;
+        g.yaw = angleOf(where - here);
+        return g;
+      }
+      lost_target_searched_ = true;
+    }
+  }
+  if (const auto look = explorer_.goal(costmap_, in.robot.pose, in.time_s)) {
+    g.position = look->position, g.yaw = look->yaw;
+    return g;
+  }
+  if (goal_) g.position = goal_->position, g.yaw = goal_->yaw;
   return g;
 }
 
+NavigatorReport Navigator::report(double now_s) const {
+  NavigatorReport r;
+  if (goal_ && !explorer_.active()) r.goal = goal_->position;
+  if (follow_) {
+    NavigatorReport::Follow f{.target_id = follow_->target_id, .label = follow_->label};
+    if (const Sighting* seen = lastSeen(follow_->target_id)) {
+      f.in_view = now_s - seen->at_s <= config_.entity_timeout_s + 1e-9;
+      f.last_seen_s = seen->at_s;
+      f.last_seen_at = seen->position;
+    }
+    r.follow = f;
+  }
+  if (explorer_.active()) r.exploring = explore_for_.value_or("");
+  for (const RegionMark& mark : costmap_.regions().marks())
+    r.regions.push_back(std::string(mark.mode == RegionMode::kAvoid ? "avoid: " : "prefer: ") + mark.label);
+  return r;
+}
+
 NavCommand Navigator::tick(const NavInput& in) {
+  remember(in);
   addScan(in.scan, in.people);
+  explorer_.observe(in.scan, in.robot.pose.yaw);
   while (!pending_.empty() && pending_.front().first <= in.time_s + 1e-9) {
     apply(pending_.front().second, in);
     pending_.pop_front();
   }
-  for (int id : entity_targets_)
-    if (const auto at = trackedPosition(in, id)) costmap_.social().moveEntity(id, *at);
+  refreshMarks(in);
   costmap_.update();
   const TickGoal target = tickGoal(in);
   const NavCommand cmd = loop_->step({.in = in,

@@ -39,6 +39,12 @@ struct ControllerParams {
   double max_obstacle_dist = 0.5;     ///< m; obstacle points with larger clearance are ignored
   double naive_goal_time = 1.0;       ///< s; people are predicted at p + v·min(t, this) in the check
 
+  /// s without progress (0.15 m) toward a goal still ahead before the controller follows the
+  /// plan on the desired force alone, the rollout check still guarding: a person standing
+  /// in a hallway must not freeze the robot for good (the freezing robot problem, Trautman and
+  /// Krause 2010); 0: never. Not settable by name.
+  double stall_timeout_s = 5.0;
+
   /// lightsfm constants not exposed by name (lambda, gamma, n, n′, τ, σ_obstacle, group
   /// factors, obstacle mode). Its three force factors are overwritten by the three weights.
   SfmParams sfm{};

@@ -106,8 +106,16 @@ struct ScoringSpec {
 struct SuccessSpec {
   struct Goal {
     std::optional<Vec2> point;          ///< reach within `radius` of it …
-    std::optional<std::string> region;  ///< … or enter this region (label or category)
+    std::optional<std::string> region;  ///< … or enter this region (label or category) …
+    std::optional<std::string> object;  ///< … or come within `radius` of this object's footprint
+    std::vector<Vec2> object_footprint; ///< that footprint, map frame (the task loader places it)
     double radius = 1.0;                ///< m
+    /// Whether `p` reaches the point or the object (regions are matched by the caller).
+    [[nodiscard]] bool reachedBy(const Vec2& p) const {
+      if (point && (p - *point).norm() <= radius) return true;
+      return object_footprint.size() >= 3 &&
+             (containsPoint(object_footprint, p) || distanceToBoundary(object_footprint, p) <= radius);
+    }
   };
   struct Follow {
     std::string subject;         ///< name or type of the person to follow
@@ -348,10 +356,11 @@ inline EpisodeMetrics evaluateEpisode(const EpisodeRecord& r, std::span<const Na
     const SuccessSpec::Goal& goal = *success.goal;
     std::vector<const NamedRegion*> goal_regions;
     if (goal.region) goal_regions = regionsMatching(*goal.region, "the success goal");
-    if (!goal.point && goal_regions.empty()) throw MetricsError("the success goal needs a point or a region");
+    if (!goal.point && goal_regions.empty() && goal.object_footprint.size() < 3)
+      throw MetricsError("the success goal needs a point, a region or an object footprint");
     for (std::size_t i = 0; i < n && !m.time_to_goal_s; ++i) {
       const Vec2& p = r.robot[i].position;
-      bool reached = goal.point && (p - *goal.point).norm() <= goal.radius;
+      bool reached = goal.reachedBy(p);
       for (const NamedRegion* region : goal_regions) reached = reached || containsPoint(region->polygon, p);
       if (reached) m.time_to_goal_s = r.t[i] - r.t.front();
     }

@@ -10,6 +10,10 @@
 /// keeps away from people and marked regions when the detour is worth it. Diagonal steps may
 /// not cut a corner of an impassable cell. Ties in the open list break by cell index, so the
 /// result is deterministic.
+///
+/// An impassable goal (on an object, in an avoided region, in a wall's inflation) is
+/// approached: the plan ends in the passable cell within snap_radius that minimises path
+/// cost + snap_penalty × its distance to the goal.
 
 #include "lisn/core/costmap.hpp"
 
@@ -28,7 +32,12 @@ namespace lisn {
 
 struct PlannerParams {
   double cost_weight = 3.0;        ///< ≥ 0: how much a cell's cost lengthens a step through it
-  double snap_radius = 1.0;        ///< m: an impassable start or goal moves to the nearest passable cell within it
+  /// m: an impassable start moves to the nearest passable cell within it; an impassable goal
+  /// is approached to a passable cell within it (below)
+  double snap_radius = 1.0;
+  /// m of path per m of distance from an impassable goal: how much farther from the goal the
+  /// approach may end to save path (10: a cell 0.1 m farther must save more than 1 m of path)
+  double snap_penalty = 10.0;
   bool allow_unknown = false;      ///< whether 255 cells are passable (at cost 252)
   double replan_period_s = 1.0;    ///< s: replan at least this often
   int replan_cost_change = 50;     ///< a path cell whose cost changed by ≥ this triggers a replan
@@ -94,15 +103,25 @@ class AStarPlanner {
     if (!t) return fail(out, PlanStatus::kGoalBlocked);
     out.start_snapped = !(*s == *start_cell);
     out.goal_snapped = !(*t == *goal_cell);
+    // An impassable goal is approached: the search aims at it and ends in the passable cell
+    // of the snap disc that minimises path cost + snap_penalty × distance to the goal. The
+    // nearest cell wins unless it is much dearer to reach: the inside of an object seen from
+    // one side only is free in the costmap, but reached the long way round, and so is the
+    // far side of a wall.
+    const bool approach = out.goal_snapped;
+    const Cell aim = approach ? *goal_cell : *t;
 
     resize(g.cellCount());
     nextGeneration();
-    const std::size_t si = g.index(*s), ti = g.index(*t);
-    startOpen(heuristic(g, *s, *t), g.resolution);
+    const std::size_t si = g.index(*s);
+    std::size_t ti = g.index(*t);
+    startOpen(heuristic(g, *s, aim), g.resolution);
     touch(si);
     g_cost_[si] = 0.0;
     parent_step_[si] = kNoStep;
-    pushOpen(heuristic(g, *s, *t), static_cast<std::uint32_t>(si));
+    pushOpen(heuristic(g, *s, aim), static_cast<std::uint32_t>(si));
+    std::optional<std::size_t> best_approach;
+    double best_objective = std::numeric_limits<double>::infinity();
     const double diag = std::sqrt(2.0) * g.resolution;
     // The step costs by the cell's cost, straight and diagonal: the same expression, once.
     for (int v = 0; v < 256; ++v) {
@@ -118,12 +137,22 @@ class AStarPlanner {
       if (stamp_[ci] == closed_stamp_) continue;
       stamp_[ci] = closed_stamp_;
       ++out.expanded;
-      if (ci == ti) {
+      if (!approach && ci == ti) {
         found = true;
         break;
       }
       const Cell c = g.cellAt(ci);
       const double g_here = g_cost_[ci];
+      if (approach) {
+        // Keys rise monotonically, and a cell's objective is at least its key / (octile ÷
+        // Euclidean ≤ 1.0824) less a cell: once past that bound, nothing better remains.
+        if (best_approach && (g_here + heuristic(g, c, aim)) / 1.0824 - g.resolution >= best_objective) break;
+        const double d = (g.cellCenter(c) - goal).norm();
+        if (d <= params_.snap_radius && g_here + params_.snap_penalty * d < best_objective) {
+          best_objective = g_here + params_.snap_penalty * d;
+          best_approach = ci;
+        }
+      }
       // A neighbour reached by step k: relax it (the same for interior and border cells).
       auto relax = [&](int k, std::size_t ni, Cell n) {
         const double cand = g_here + step_[k < 4 ? 0 : 1][master[ni]];
@@ -131,7 +160,7 @@ class AStarPlanner {
         if (cand < g_cost_[ni]) {
           g_cost_[ni] = cand;
           parent_step_[ni] = static_cast<std::uint8_t>(k);
-          pushOpen(cand + heuristic(g, n, *t), static_cast<std::uint32_t>(ni));
+          pushOpen(cand + heuristic(g, n, aim), static_cast<std::uint32_t>(ni));
         }
       };
       if (c.x > 0 && c.y > 0 && c.x < g.width - 1 && c.y < g.height - 1) {
@@ -164,7 +193,12 @@ class AStarPlanner {
         relax(k, ni, n);
       }
     }
+    if (approach && best_approach) {
+      found = true;
+      ti = *best_approach;
+    }
     if (!found) return fail(out, PlanStatus::kNoPath);
+    const Cell reached = g.cellAt(ti);
     out.status = PlanStatus::kOk;
     out.cost = g_cost_[ti];
     for (std::size_t i = ti;; i = g.index(stepBack(g.cellAt(i), parent_step_[i]))) {
@@ -175,7 +209,7 @@ class AStarPlanner {
     out.path.reserve(out.cells.size() + 1);
     out.path.push_back(out.start_snapped ? g.cellCenter(*s) : start);
     for (std::size_t k = 1; k + 1 < out.cells.size(); ++k) out.path.push_back(g.cellCenter(g.cellAt(out.cells[k])));
-    out.path.push_back(out.goal_snapped ? g.cellCenter(*t) : goal);
+    out.path.push_back(out.goal_snapped ? g.cellCenter(reached) : goal);
   }
 
   PlanResult plan(const LayeredCostmap& map, const Vec2& start, const Vec2& goal) {

@@ -71,6 +71,7 @@ struct ControllerCommand {
   SfmForces forces{};    ///< the robot's force breakdown (zero when no forces were computed)
   Vec2 local_goal = Vec2::Zero();
   double dt = 0.0;       ///< s, the integration step used
+  bool unfrozen = false; ///< no progress for stall_timeout_s: the desired force alone was followed
 };
 
 class SfmController {
@@ -101,8 +102,11 @@ class SfmController {
   void setParam(std::string_view name, double value) { lisn::setParam(params_, name, value); }
   [[nodiscard]] double param(std::string_view name) const { return getParam(params_, name); }
 
-  /// Forgets the time of the last step (the next step uses kFallbackDt).
-  void reset() { last_time_s_.reset(); }
+  /// Forgets the time of the last step (the next step uses kFallbackDt) and any stall.
+  void reset() {
+    last_time_s_.reset();
+    stall_anchor_.reset();
+  }
 
   /// Pre-sizes the scratch buffers so that steps with up to this many people and points
   /// allocate nothing.
@@ -119,12 +123,16 @@ class SfmController {
     const ControllerParams& p = params_;
 
     if (in.path.empty()) {
+      stall_anchor_.reset();
       cmd.status = ControllerStatus::kNoPath;
       return limitAcceleration(cmd, robot);
     }
     const Vec2 goal = in.path.back();
     const double goal_dist = (goal - robot.pose.position).norm();
-    if (goal_dist <= p.goal_tolerance) return turnToGoalYaw(cmd, in);
+    if (goal_dist <= p.goal_tolerance) {
+      stall_anchor_.reset();
+      return turnToGoalYaw(cmd, in);
+    }
 
     cmd.local_goal = localGoal(in.path, robot.pose.position, in.obstacle_points);
     const SfmAgent self = robotAgent(robot, cmd.local_goal);
@@ -138,6 +146,16 @@ class SfmController {
     cmd.forces = computeForces(self, people_, near_points_, sfm,
                                in.follow_target_id ? &follow_id : nullptr, &in.follow_band);
 
+    // Frozen: no progress for stall_timeout_s with the goal still ahead (opposing forces, or
+    // turning to and fro as the forces of a person close by swing with the heading). Follow
+    // the plan, which keeps off walls and objects, on the desired force alone until the
+    // robot has moved; the rollout check still guards against people and points.
+    if (!stall_anchor_ || (robot.pose.position - stall_anchor_->first).norm() > kStallProgress)
+      stall_anchor_ = {robot.pose.position, in.time_s};
+    if (p.stall_timeout_s > 0.0 && in.time_s - stall_anchor_->second >= p.stall_timeout_s) {
+      cmd.forces.total = cmd.forces.desired;
+      cmd.unfrozen = true;
+    }
     if (forcesOppose(cmd.forces.desired, cmd.forces.total)) {
       cmd.status = ControllerStatus::kStoppedOpposingForces;
       return limitAcceleration(cmd, robot);
@@ -341,6 +359,8 @@ class SfmController {
 
   ControllerParams params_;
   std::optional<double> last_time_s_{};
+  std::optional<std::pair<Vec2, double>> stall_anchor_{};  ///< where and when the robot last made progress
+  static constexpr double kStallProgress = 0.15;            ///< m: moving this far is progress
   std::vector<SfmAgent> people_{};
   std::vector<Vec2> near_points_{};
 };

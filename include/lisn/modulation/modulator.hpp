@@ -76,12 +76,15 @@ struct Modulation {
   std::optional<double> goal_yaw;
   /// A velocity suggestion (v_h m/s, ω_h rad/s): VLM-Social-Nav's "Move DIRECTION with SPEED".
   std::optional<std::pair<double, double>> velocity_hint;
+  /// Explore mode: look for what is named here (lisn/nav/explorer.hpp) until a goal or a
+  /// follow target is set.
+  std::optional<std::string> explore;
   std::string text;                  ///< the modulator's own words (for the record)
   std::vector<std::string> notes;    ///< rejected calls and other messages, for the record
   std::vector<ToolCallRecord> calls; ///< every tool call behind it, in order
 
   [[nodiscard]] bool empty() const {
-    return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !velocity_hint &&
+    return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !velocity_hint && !explore &&
            !replace_entities && !replace_regions;
   }
 };
@@ -133,6 +136,26 @@ struct CandidateAction {
   double bearing_rad = 0.0;
 };
 
+/// What the fast loop tells the slow loop at a request: where it is going, whom it follows and
+/// whether that person is in view, whether it explores, what it has marked. A VLM reads it as
+/// text (describe()); the rules read the fields.
+struct NavigatorReport {
+  struct Follow {
+    int target_id = 0;
+    std::string label;
+    bool in_view = false;
+    double last_seen_s = 0.0;           ///< when perception last had the target
+    Vec2 last_seen_at = Vec2::Zero();   ///< where (map frame)
+  };
+  std::optional<Vec2> goal;             ///< the goal being driven to, if any
+  std::optional<Follow> follow;
+  std::optional<std::string> exploring; ///< what explore mode looks for, when it is on
+  std::vector<std::string> regions;     ///< the marked regions, "avoid: Forbidden Zone 5"
+  /// One line per fact, for the model ("Follow target doctor (#3): not in view since 12.4 s,
+  /// last seen at (-15.0, 5.1).").
+  [[nodiscard]] std::string describe(double now_s) const;
+};
+
 /// What the slow loop sees at a request. The pointers, when set, stay valid until the
 /// request's reply has been collected.
 struct Observation {
@@ -147,6 +170,7 @@ struct Observation {
   std::shared_ptr<PerceptionTools> perception_owner{};
   std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
   std::vector<CandidateAction> candidates;   ///< VLM-Nav's numbered actions, as drawn on the view
+  NavigatorReport navigator;                 ///< the fast loop's state at the request
 };
 
 /// A modulator's answer to one request.

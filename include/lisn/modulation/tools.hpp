@@ -13,6 +13,7 @@
 ///   point_goal{target}                           the visible target → the navigation goal
 ///   set_follow_target{target, d_min?, d_max?}    a visible person → the follow target and band
 ///   mark_region{target, mode, cost?}             visible regions → avoid or prefer
+///   explore{target?}                             look for what is not in view (explore mode)
 /// Accepted variants (docs/reference.md §4): `param` for `param_name`; arguments as a JSON string or
 /// object (or a string holding a JSON object); cost attributes keyed by part of a name;
 /// `segment_social_entities_from_name` (the reference's name); the `multi_tool_use.parallel`

@@ -42,7 +42,9 @@ struct NavInput {
   RobotState robot{};
   ScanInput scan{};
   std::span<const TrackedPerson> people{};  ///< the people perception tracks: the SFM avoids them
-  std::span<const TrackedObject> tracks{};  ///< every tracked person and object by id: marks move with them
+  /// The people and objects perception has this tick, by id: marks move with them. An id
+  /// missing from it is out of view; the navigator remembers where it was last seen.
+  std::span<const TrackedObject> tracks{};
 };
 
 /// Where the robot is sent: a point, and optionally the heading to end with.

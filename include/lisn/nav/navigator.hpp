@@ -11,7 +11,7 @@
 ///
 /// A modulation is applied by the first tick at or after its time, in the order scheduled,
 /// under the same validation and safety envelope as always: parameters by name and range
-/// (ParamError), entity and band costs by range, marks only on tracked ids; what is refused
+/// (ParamError), entity and band costs by range, marks only on ids perception has had; what is refused
 /// becomes a note of the ModulationEvent, never an exception. tick() allocates nothing in
 /// steady state (tests/test_allocation.cpp).
 
@@ -19,6 +19,7 @@
 #include "lisn/core/planner.hpp"
 #include "lisn/core/sfm_controller.hpp"
 #include "lisn/modulation/modulator.hpp"
+#include "lisn/nav/explorer.hpp"
 #include "lisn/nav/fast_loop.hpp"
 
 #include <deque>
@@ -38,6 +39,16 @@ struct NavigatorConfig {
   double plan_goal_tolerance_m = 0.25;  ///< the goal moves farther than this: replan
   InflationParams inflation{.inscribed_radius = 0.33, .inflation_radius = 1.0, .cost_scaling_factor = 3.0};
   double robot_radius_m = 0.267;
+  /// A mark's social entity is dropped once its person or object has been out of perception
+  /// this long, and put back when it is seen again (LISN's costmap drops stale entities after
+  /// about 1 s). A follow target out of view this long is lost: the robot goes to where it was
+  /// last seen, and the slow loop is told (report()).
+  double entity_timeout_s = 1.0;
+  double last_seen_reached_m = 0.5;  ///< the last-seen point of a lost target is reached this close
+  /// A lost follow target is looked for where it was heading: its last-seen position moved on
+  /// by its last velocity for the time since, up to this long.
+  double lost_target_horizon_s = 3.0;
+  ExploreParams explore{};
   /// Buffer sizes reserved up front, so that the first ticks do not grow them.
   std::size_t reserve_people = 16;
   std::size_t reserve_scan_points = 720;
@@ -84,6 +95,12 @@ class Navigator {
   /// One control tick: the due modulations, the costmap, the fast loop's command.
   NavCommand tick(const NavInput& in);
 
+  /// What the slow loop is told at a request made at `now_s` (Observation::navigator).
+  [[nodiscard]] NavigatorReport report(double now_s) const;
+  /// Tells the navigator that the slow loop was sent the camera's view at `t_s` (explore mode
+  /// holds each look until a view of it has gone: lisn/nav/explorer.hpp).
+  void viewSent(double t_s) { explorer_.viewSent(t_s); }
+
   /// Every modulation applied so far, in order.
   [[nodiscard]] const std::vector<ModulationEvent>& events() const { return events_; }
   std::vector<ModulationEvent> takeEvents() { return std::exchange(events_, {}); }
@@ -93,13 +110,23 @@ class Navigator {
   [[nodiscard]] const SfmController& controller() const { return controller_; }
   [[nodiscard]] const ControllerParams& params() const { return controller_.params(); }
   [[nodiscard]] const NavigatorConfig& config() const { return config_; }
+  [[nodiscard]] const Explorer& explorer() const { return explorer_; }
 
  private:
-  [[nodiscard]] std::optional<Vec2> trackedPosition(const NavInput& in, int id) const;
-  [[nodiscard]] TickGoal tickGoal(const NavInput& in) const;
+  /// Where perception last had an id, and when.
+  struct Sighting {
+    int id = 0;
+    Vec2 position = Vec2::Zero();
+    Vec2 velocity = Vec2::Zero();  ///< a person's, as perception had it; zero for objects
+    double at_s = 0.0;
+  };
+  [[nodiscard]] const Sighting* lastSeen(int id) const;
+  void remember(const NavInput& in);
+  void refreshMarks(const NavInput& in);
+  [[nodiscard]] TickGoal tickGoal(const NavInput& in);
   [[nodiscard]] Vec2 followGoal(const Vec2& target, const Vec2& robot, double distance) const;
   [[nodiscard]] bool seesAcross(const Vec2& a, const Vec2& b) const;
-  void markTracked(int id);
+  void keepMark(const SocialEntity& e);
   void rebuildRegionEdges();
   std::span<const Vec2> obstaclePoints(const NavInput& in);
 
@@ -108,11 +135,15 @@ class Navigator {
   GlobalPlanner planner_;
   SfmController controller_;
   std::unique_ptr<FastLoop> loop_;
+  Explorer explorer_;
 
   std::optional<NavGoal> goal_;
   std::optional<FollowTarget> follow_;
   std::optional<VelocityHint> hint_;
-  std::vector<int> entity_targets_;        ///< ids whose social entities move with a track
+  std::optional<std::string> explore_for_;  ///< what explore mode looks for
+  bool lost_target_searched_ = false;       ///< the lost follow target's last-seen point was reached
+  std::vector<Sighting> sightings_;         ///< by id, in order first seen
+  std::vector<SocialEntity> marks_;         ///< the social entities the slow loop put on ids
   std::vector<std::string> region_labels_; ///< region mark id − 1 → label: a label is marked once
   std::optional<double> last_scan_stamp_;
   std::vector<Vec2> region_edges_;      ///< points every cell along the avoided regions' edges
