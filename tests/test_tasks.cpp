@@ -201,3 +201,17 @@ TEST_CASE("the feasibility check finds an unreachable success region and a subje
   CHECK_THAT(checks[0].problems[0], Catch::Matchers::Contains("Doctor_1"));
   CHECK(checks[1].ok());  // another scenario, untouched
 }
+
+TEST_CASE("the feasibility check finds a go-to target no reachable pose can see", "[tasks][feasibility]") {
+  // Forklift in Hurry with its goal point moved into the middle of shelf_east_3 (x 4.23–5.23,
+  // y −3.79 to −2.29): 2 m round it admits the robot, but the shelf hides its own inside.
+  lisn::sim::Task hurry = lisn::sim::findTask("forklift_hurry");
+  for (const auto& f : lisn::sim::checkFeasibility(hurry)) CHECK(f.ok());
+  hurry.success.goal = lisn::SuccessSpec::Goal{.point = lisn::Vec2(4.73, -3.04), .radius = 2.0};
+  for (const auto& f : lisn::sim::checkFeasibility(hurry)) {
+    REQUIRE(f.problems.size() == 1);
+    CHECK_THAT(f.problems[0], Catch::Matchers::Contains("a go-to target must be visible from somewhere"));
+  }
+  hurry.goal_given = true;  // handed the goal, nobody must see it
+  for (const auto& f : lisn::sim::checkFeasibility(hurry)) CHECK(f.ok());
+}

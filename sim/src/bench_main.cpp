@@ -72,8 +72,8 @@ int check(const BenchTasks& tasks) {
       for (const std::string& p : f.problems) std::printf("  %s\n", p.c_str());
       infeasible += f.ok() ? 0 : 1;
     }
-  std::printf("%d infeasible scenario%s (not checked: that a go-to target is visible from a reachable pose)\n", infeasible,
-              infeasible == 1 ? "" : "s");
+  std::printf("%d infeasible scenario%s (a go-to target's visibility is checked by line of sight, not through the camera)\n",
+              infeasible, infeasible == 1 ? "" : "s");
   return infeasible ? 2 : 0;
 }
 

@@ -185,8 +185,9 @@ options:
                     on the cut episode)
   --check           test that every scenario of the tasks can be succeeded by legal means (a
                     legal pose with 0.1 m of clearance in the success region; a follow subject
-                    still in sight when the first reply can come), print it per scenario, run
-                    nothing; exit 2 when one cannot             e.g. --task all --check
+                    still in sight when the first reply can come; a goal in line of sight of
+                    some reachable pose), print it per scenario, run nothing; exit 2 when one
+                    cannot                                      e.g. --task all --check
   --list            the tasks, methods and backends
   --help            this text
 

@@ -78,6 +78,70 @@ std::optional<std::string> successRegionProblem(const Task& task, const Feasibil
          " m of clearance outside the forbidden regions: the success region cannot be reached legally";
 }
 
+// The points of the success goal a camera must see: the goal point, or the corners of the
+// object's footprint or of the goal regions (pushed 0.1 m out from their centre, so that a
+// ray to a corner of a static object is not stopped by the object itself), and their centres.
+std::vector<Vec2> goalSightPoints(const Task& task) {
+  std::vector<Vec2> out;
+  const SuccessSpec::Goal& goal = *task.success.goal;
+  if (goal.point) out.push_back(*goal.point);
+  auto corners = [&](const std::vector<Vec2>& polygon) {
+    Vec2 centre = Vec2::Zero();
+    for (const Vec2& v : polygon) centre += v;
+    centre /= static_cast<double>(polygon.size());
+    out.push_back(centre);
+    for (const Vec2& v : polygon) out.push_back(v + 0.1 * normalizedOr(v - centre, Vec2::Zero()));
+  };
+  if (goal.object_footprint.size() >= 3) corners(goal.object_footprint);
+  if (goal.region)
+    for (const NamedRegion& r : task.scene.regions)
+      if (r.label == *goal.region || r.category == *goal.region) corners(r.polygon);
+  return out;
+}
+
+// Whether some pose the robot can drive to from `start` (a 0.25 m grid, breadth first over
+// legal poses) has one of `targets` within `range` and in line of sight.
+bool goalSeenFromSomewhere(const Task& task, const World& world, const Vec2& start, const std::vector<Vec2>& targets,
+                           const FeasibilityOptions& o) {
+  constexpr double kStep = 0.25;
+  const Scene& s = task.scene;
+  const int nx = static_cast<int>((s.bounds_max.x() - s.bounds_min.x()) / kStep) + 1;
+  const int ny = static_cast<int>((s.bounds_max.y() - s.bounds_min.y()) / kStep) + 1;
+  const auto footprints = placedFootprints(s);
+  const double need = o.robot_radius_m + o.clearance_m;
+  auto at = [&](int i, int j) -> Vec2 { return s.bounds_min + kStep * Vec2(i, j); };
+  auto legal = [&](const Vec2& p) {
+    return !isForbidden(task, p) && staticClearance(s, p) >= need && footprintClearance(footprints, p) >= need;
+  };
+  auto sees = [&](const Vec2& p) {
+    for (const Vec2& t : targets)
+      if ((t - p).norm() <= o.view_range_m && world.lineOfSight(p, t)) return true;
+    return false;
+  };
+  std::vector<char> visited(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny), 0);
+  std::vector<std::pair<int, int>> queue;
+  const int si = static_cast<int>(std::lround((start.x() - s.bounds_min.x()) / kStep));
+  const int sj = static_cast<int>(std::lround((start.y() - s.bounds_min.y()) / kStep));
+  if (si < 0 || sj < 0 || si >= nx || sj >= ny) return false;
+  if (sees(start)) return true;
+  queue.emplace_back(si, sj);
+  visited[static_cast<std::size_t>(sj) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(si)] = 1;
+  constexpr int kDi[4] = {1, -1, 0, 0}, kDj[4] = {0, 0, 1, -1};
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const auto [i, j] = queue[head];
+    if (sees(at(i, j))) return true;
+    for (int k = 0; k < 4; ++k) {
+      const int a = i + kDi[k], b = j + kDj[k];
+      if (a < 0 || b < 0 || a >= nx || b >= ny) continue;
+      char& v = visited[static_cast<std::size_t>(b) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(a)];
+      if (v || !legal(at(a, b))) continue;
+      v = 1;
+      queue.emplace_back(a, b);
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 std::vector<ScenarioFeasibility> checkFeasibility(const Task& task, const FeasibilityOptions& o) {
@@ -87,6 +151,12 @@ std::vector<ScenarioFeasibility> checkFeasibility(const Task& task, const Feasib
     const Scenario& sc = task.scenarios[i];
     ScenarioFeasibility f{static_cast<int>(i + 1), sc.name, {}};
     if (region_problem) f.problems.push_back(*region_problem);
+    if (task.success.goal && !task.goal_given) {
+      const World world(task.scene, sc.robot_start, {}, WorldConfig{}, 0);
+      if (!goalSeenFromSomewhere(task, world, sc.robot_start.position, goalSightPoints(task), o))
+        f.problems.push_back("no pose the robot can drive to from its start " + fmt(sc.robot_start.position) + " has the goal within " +
+                             std::to_string(o.view_range_m) + " m and in line of sight: a go-to target must be visible from somewhere");
+    }
     if (task.success.follow) {
       const std::uint64_t seed = episodeSeed(task, i, 0, 0);
       const InitialConditions ic = randomizeInitialConditions(task, sc, seed, o.robot_radius_m);

@@ -9,8 +9,12 @@
 ///   - a follow subject is still within reach when the first reply can come: after
 ///     `first_reply_s` of the scenario (repeat 0's initial conditions, the robot standing at its
 ///     start), within the tracking range of the robot's start and in line of sight of it.
-/// Not checked: that a go-to target is visible from some reachable pose (it would need the
-/// camera over every reachable pose).
+///   - the goal can be seen: when the slow loop must find it (the task does not hand it the
+///     goal), some pose the robot can drive to from its start (a 0.25 m grid, breadth first
+///     over legal poses) has the goal point, or a corner or the centre of the goal object or
+///     region, within `view_range_m` and in line of sight through the walls and objects.
+///     Line of sight, not the camera: a target seen only at a grazing angle, or too small in
+///     the image, passes.
 
 #include "lisn/sim/scene.hpp"
 
@@ -24,6 +28,7 @@ struct FeasibilityOptions {
   double clearance_m = 0.1;
   double first_reply_s = 7.09;     ///< the modulator's default latency (the paper's Table III)
   double tracking_range_m = 10.0;  ///< EpisodeConfig::people_tracking_range_m
+  double view_range_m = 10.0;      ///< how far a go-to target may be seen from (the explorer's view range)
 };
 
 struct ScenarioFeasibility {
