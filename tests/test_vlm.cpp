@@ -47,6 +47,7 @@ class FakeServer {
     std::string body;
     std::optional<std::string> retry_after;
     int delay_ms = 0;
+    int drip_ms = 0;  ///< > 0: the body goes out one byte at a time, this far apart
   };
   FakeServer() {
     server_.Post("/v1/chat/completions", [this](const httplib::Request& req, httplib::Response& res) {
@@ -65,6 +66,17 @@ class FakeServer {
       if (r.delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(r.delay_ms));
       res.status = r.status;
       if (r.retry_after) res.set_header("Retry-After", *r.retry_after);
+      if (r.drip_ms > 0) {
+        res.set_chunked_content_provider("application/json", [body = r.body, ms = r.drip_ms](std::size_t offset, httplib::DataSink& sink) {
+          if (offset >= body.size()) {
+            sink.done();
+            return true;
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+          return sink.write(body.data() + offset, 1);
+        });
+        return;
+      }
       res.set_content(r.body, "application/json");
     });
     port_ = server_.bind_to_any_port("127.0.0.1");
@@ -244,6 +256,10 @@ TEST_CASE("faults become notes on an empty modulation, never a crash or a hang",
       {"no choices", {{200, R"({"choices": []})"}}, "no choices", 1},
       {"empty content", {{200, textReply("").dump()}}, "the reply is empty", 1},
       {"a timeout", {{200, ok, std::nullopt, 2500}}, "cannot reach", 1},
+      // Each byte within the read timeout, the whole far beyond the call's: cut off at 1 s.
+      {"a reply dripped a byte every 50 ms", {{200, ok, std::nullopt, 0, 50}}, "within the 1 s timeout (the whole call)", 1},
+      {"a reply larger than max_reply_bytes", {{200, std::string(100000, ' ') + ok}}, "larger than 65536 bytes", 1},
+      {"an error message of 50 kB", {{200, json{{"error", {{"message", std::string(50000, 'x')}}}}.dump()}}, "(50000 bytes in all)", 1},
   };
   for (const Case& c : cases) {
     INFO(c.name);
@@ -252,8 +268,13 @@ TEST_CASE("faults become notes on an empty modulation, never a crash or a hang",
     auto cfg = config(server);
     cfg.retries = 2;
     cfg.timeout_s = 1.0;
+    cfg.max_reply_bytes = 65536;
     lisn::VlmModulator vlm(cfg);
+    const auto t0 = std::chrono::steady_clock::now();
     const auto reply = ask(vlm, observation());
+    // No hang: the dripped reply would take 20 s; the call is cut at its 1 s deadline (the
+    // bound here is loose on purpose: it asserts no hang, not a speed).
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(8));
     if (std::string(c.note).empty()) {
       CHECK(reply.modulation.params.size() == 1);
       CHECK(reply.modulation.notes.empty());
@@ -262,6 +283,7 @@ TEST_CASE("faults become notes on an empty modulation, never a crash or a hang",
       REQUIRE(reply.modulation.notes.size() == 1);
       CHECK_THAT(reply.modulation.notes[0], Contains(c.note));
       CHECK_THAT(reply.modulation.notes[0], !Contains(kKey));
+      CHECK(reply.modulation.notes[0].size() < 1000);  // what the server says is clipped
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(c.requests == 1 && std::string(c.name) == "a timeout" ? 1700 : 0));
     CHECK(server.requests().size() - before >= c.requests);

@@ -431,7 +431,7 @@ ToolOutcome ToolDispatcher::dispatch(const ToolCall& call, Modulation& m, Percep
     o.ok = r.ok;
     o.result = std::move(r.text);
     m.calls.push_back({call.name, call.arguments, o.ok, o.result});
-    if (!o.ok) m.notes.push_back(call.name + ": " + o.result);
+    if (!o.ok) m.notes.push_back(clippedForNote(call.name, 80) + ": " + o.result);
     return o;
   };
   Json args;
@@ -466,7 +466,7 @@ ToolOutcome ToolDispatcher::dispatch(const ToolCall& call, Modulation& m, Percep
     if (t.name == name) return finish(t.handle(context));
   std::string known;
   for (const std::string& n : toolNames()) known += (known.empty() ? "" : ", ") + n;
-  return finish(Reply::rejected("unknown tool '" + call.name + "' (tools: " + known + ")"));
+  return finish(Reply::rejected("unknown tool '" + clippedForNote(call.name, 80) + "' (tools: " + known + ")"));
 }
 
 }  // namespace lisn

@@ -8,6 +8,9 @@
 #include "lisn/modulation/data_dir.hpp"
 
 #include <httplib.h>
+
+#include <atomic>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -38,6 +41,12 @@ std::string readFile(const std::string& path) {
 }
 
 // What one HTTP call gave.
+std::string seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", s);
+  return buf;
+}
+
 struct HttpResult {
   int status = 0;      // 0: no HTTP response at all
   std::string body;
@@ -63,9 +72,11 @@ std::string parseReply(const std::string& body, int status, std::vector<ToolCall
     const std::string code = e.is_object() && e.contains("code") ? (e["code"].is_string() ? e["code"].get<std::string>() : e["code"].dump()) : "";
     const std::string type = e.is_object() ? e.value("type", "") : "";
     is_quota = code == "insufficient_quota" || type == "insufficient_quota";
-    return "the server answered with an error (HTTP " + std::to_string(status) + "): " + msg + (code.empty() ? "" : " [" + code + "]");
+    return "the server answered with an error (HTTP " + std::to_string(status) + "): " + clippedForNote(msg) +
+           (code.empty() ? "" : " [" + clippedForNote(code, 80) + "]");
   }
-  if (j.is_object() && j.value("object", "") == "error") return "the server answered with an error: " + j.value("message", j.dump());
+  if (j.is_object() && j.value("object", "") == "error")
+    return "the server answered with an error: " + clippedForNote(j.value("message", j.dump()));
   if (status >= 400) return "HTTP " + std::to_string(status);
   if (!j.is_object() || !j.contains("choices") || !j["choices"].is_array() || j["choices"].empty())
     return "the reply has no choices";
@@ -118,8 +129,8 @@ void validateVlmConfig(const VlmConfig& c) {
   if (c.model.empty()) throw Error("--model is required with the vlm backend, e.g. --model gpt-4o");
   if (!c.api_key_env.empty() && !std::getenv(c.api_key_env.c_str()))
     throw Error("the environment variable " + c.api_key_env + " (--api-key-env) is not set");
-  if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1)
-    throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1");
+  if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1 || c.max_reply_bytes < 1)
+    throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1, max reply bytes ≥ 1");
 }
 
 // The exchange logic, shared by the live client (HTTP transport) and the replay (recorded).
@@ -321,6 +332,7 @@ struct VlmModulator::Impl {
   std::optional<Observation> queued;    // the newest request not yet started
   std::optional<ModulationReply> ready;
   bool busy = false, stop = false;
+  std::atomic<bool> abandon{false};  // set by the destructor: a call in flight gives up
   std::uint64_t requested = 0, started_gen = 0;
   std::thread worker;
   std::string host, path_prefix;
@@ -336,6 +348,7 @@ struct VlmModulator::Impl {
     worker = std::thread([this] { loop(); });
   }
   ~Impl() {
+    abandon = true;  // a call in flight gives up at its next byte or read timeout
     {
       std::lock_guard<std::mutex> lock(mu);
       stop = true;
@@ -344,6 +357,9 @@ struct VlmModulator::Impl {
     worker.join();
   }
 
+  // One call, bounded as a whole: connect to last byte within timeout_s (a server that drips a
+  // byte at a time, or streams for ever, is cut off), at most max_reply_bytes of reply (after
+  // any decompression), and abandoned at once when the modulator goes.
   HttpResult post(const std::string& body) {
     HttpResult r;
     httplib::Client cli(host);
@@ -352,20 +368,44 @@ struct VlmModulator::Impl {
     cli.set_connection_timeout(secs, usecs);
     cli.set_read_timeout(secs, usecs);
     cli.set_write_timeout(secs, usecs);
-    httplib::Headers headers;
+    httplib::Request req;
+    req.method = "POST";
+    req.path = path_prefix + "/chat/completions";
     if (!config.api_key_env.empty())
-      if (const char* key = std::getenv(config.api_key_env.c_str())) headers.emplace("Authorization", std::string("Bearer ") + key);
+      if (const char* key = std::getenv(config.api_key_env.c_str())) req.set_header("Authorization", std::string("Bearer ") + key);
+    req.set_header("Content-Type", "application/json");
+    req.body = body;
     const auto t0 = std::chrono::steady_clock::now();
-    auto res = cli.Post(path_prefix + "/chat/completions", headers, body, "application/json");
+    const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(config.timeout_s));
+    std::string received, cut;
+    auto keepGoing = [&] {
+      if (abandon.load()) cut = "the modulator was shut down during the call";
+      else if (std::chrono::steady_clock::now() > deadline) cut = "no complete reply within the " + seconds(config.timeout_s) + " s timeout (the whole call)";
+      return cut.empty();
+    };
+    req.content_receiver = [&](const char* data, std::size_t n, std::uint64_t, std::uint64_t) {
+      if (!keepGoing()) return false;
+      if (received.size() + n > config.max_reply_bytes) {
+        cut = "the reply is larger than " + std::to_string(config.max_reply_bytes) + " bytes (max_reply_bytes)";
+        return false;
+      }
+      received.append(data, n);
+      return true;
+    };
+    req.progress = [&](std::uint64_t, std::uint64_t) { return keepGoing(); };
+    httplib::Response res;
+    httplib::Error err = httplib::Error::Success;
+    const bool sent = cli.send(req, res, err);
     r.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (!res) {
-      r.error = "cannot reach " + host + path_prefix + "/chat/completions: " + httplib::to_string(res.error());
+    if (!sent || !cut.empty()) {
+      r.error = !cut.empty() ? cut + "; dropped"
+                             : "cannot reach " + host + path_prefix + "/chat/completions: " + httplib::to_string(err);
     } else {
-      r.status = res->status;
-      r.body = res->body;
-      if (res->has_header("Retry-After")) {
+      r.status = res.status;
+      r.body = std::move(received);
+      if (res.has_header("Retry-After")) {
         try {
-          const double seconds = std::stod(res->get_header_value("Retry-After"));
+          const double seconds = std::stod(res.get_header_value("Retry-After"));
           if (std::isfinite(seconds) && seconds >= 0.0) r.retry_after_s = seconds;  // "nan" must not reach sleep_for
         } catch (const std::exception&) {
           // an HTTP date or garbage: fall back to the jittered backoff

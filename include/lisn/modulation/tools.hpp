@@ -24,9 +24,20 @@
 #include "lisn/modulation/modulator.hpp"
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace lisn {
+
+/// `s` for a note or a tool result: at most `max` bytes, the rest counted ("… (51200000 bytes
+/// in all)"), so that a 50 MB token from a server does not become a 50 MB note. Cuts at a
+/// UTF-8 character boundary.
+inline std::string clippedForNote(std::string_view s, std::size_t max = 300) {
+  if (s.size() <= max) return std::string(s);
+  std::size_t n = max;
+  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;  // not inside a character
+  return std::string(s.substr(0, n)) + "… (" + std::to_string(s.size()) + " bytes in all)";
+}
 
 struct ToolCall {
   std::string id;         ///< the model's call id (synthesised when missing)
