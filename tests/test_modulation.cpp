@@ -267,7 +267,8 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     rules.request(obs);
     const Modulation m = rules.wait()->modulation;
     // The forklift is not in view and no goal is set: explore, the weights one step (5) above
-    // the current defaults 15 and 8 (the last calls of the update: they win).
+    // the manner's: carefully's 20 and 12 become 25 and 17 (the envelope's step limit chains
+    // within an update).
     CHECK(names(m) == std::vector<std::string>{"update_sfm_param", "update_sfm_param", "update_sfm_param",
                                                "segment_social_entities", "mark_region", "point_goal!", "update_sfm_param",
                                                "explore", "update_sfm_param", "update_sfm_param"});
@@ -276,9 +277,17 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     CHECK(m.regions[0].label == "Forbidden Zone 5");
     CHECK_FALSE(m.goal);  // no goal made up
     CHECK(m.explore == std::optional<std::string>("forklift"));
-    // One value per name, the last call's: careful's 20 and 12 became explore's 20 and 13.
+    // One value per name, the last call's.
     CHECK(m.params == std::vector<std::pair<std::string, double>>{
-                          {"max_lin_vel", 0.8}, {"sfm_obstacle_weight", 20.0}, {"sfm_people_weight", 13.0}, {"sfm_goal_weight", 1.0}});
+                          {"max_lin_vel", 0.8}, {"sfm_obstacle_weight", 25.0}, {"sfm_people_weight", 17.0}, {"sfm_goal_weight", 1.0}});
+    // No climb: asked again from the raised values, the same 25 and 17.
+    lisn::ControllerParams raised = params;
+    raised.max_lin_vel = 0.8, raised.sfm_obstacle_weight = 25.0, raised.sfm_people_weight = 17.0;
+    lisn::Observation again = obs;
+    again.params = &raised;
+    rules.request(again);
+    const Modulation m2 = rules.wait()->modulation;
+    CHECK(m2.params == m.params);
     CHECK(m.entities.size() == 2);
   }
   SECTION("a goal set from an earlier view is kept: no explore when the target is out of this one") {

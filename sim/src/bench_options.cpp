@@ -164,7 +164,7 @@ options:
   --replay FILE     serve a recording back (with --backend replay; needs --jobs 1)
   --protocol P      auto | tools | json (JSON in the reply text, for servers without tools)
   --fire-and-forget LISN's single round: perception results are not sent back
-  --timeout S       per HTTP call as a whole, connect to last byte, seconds (default 60)
+  --timeout S       per HTTP call: its reply complete within S seconds (default 60)
   --clock C         lockstep (default: the sim waits for each reply and applies it at
                     request time + latency, reproducible) or realtime (the sim runs at wall
                     speed and a reply lands when it arrives; not reproducible)

@@ -140,10 +140,10 @@ std::vector<ToolCall> RuleBasedModulator::plan(const InstructionIntent& in) {
 // The target is not in view. What the fast loop still knows is kept: a goal set from an
 // earlier view, a follow target in view of the tracker. Otherwise explore (called once: explore
 // mode goes on until a goal or a follow target is set), and, as the prompt says for exploring,
-// raise the obstacle and people weights one step (the envelope's) above the current ones, at
-// every update: the last call of the update, it wins over the manner's setting.
+// raise the obstacle and people weights one step (the envelope's) above the manner's, at every
+// update while the search lasts.
 std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& in, bool target_missing,
-                                                      const Observation& obs) const {
+                                                      const Observation& obs, const Modulation& m) const {
   std::vector<ToolCall> calls;
   const NavigatorReport& nav = obs.navigator;
   // A person not seen yet may walk into view: wait for them. One followed and lost is
@@ -151,8 +151,14 @@ std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& i
   const bool person_never_seen = !in.follow.empty() && !nav.follow;
   const bool following_in_view = nav.follow && nav.follow->in_view;
   if (!target_missing || person_never_seen || following_in_view || (in.follow.empty() && nav.goal)) return calls;
-  const ControllerParams current = obs.params ? *obs.params : ControllerParams{};
-  auto raised = [&](const char* name) { return std::min(100.0, getParam(current, name) + dispatcher_.envelope().max_weight_step); };
+  // From the value this update's manner set, else the default: not from the current value,
+  // which holds the last update's raise (raising that would climb every request).
+  auto raised = [&](const char* name) {
+    double v = getParam(ControllerParams{}, name);
+    for (const auto& [n, value] : m.params)
+      if (n == name) v = value;
+    return std::min(100.0, v + dispatcher_.envelope().max_weight_step);
+  };
   if (!nav.exploring) calls.push_back({"", "explore", args({{"target", in.follow.empty() ? in.go_to : in.follow}})});
   for (const char* w : {"sfm_obstacle_weight", "sfm_people_weight"})
     calls.push_back({"", "update_sfm_param", args({{"param_name", w}, {"value", raised(w)}})});
@@ -175,7 +181,7 @@ Modulation RuleBasedModulator::compute(const Observation& obs) {
     const ToolOutcome o = dispatcher_.dispatch(c, m, obs.perception);
     if (!o.ok && (c.name == "point_goal" || c.name == "set_follow_target")) target_missing = true;
   }
-  for (ToolCall c : searchCalls(intent_, target_missing, obs)) {
+  for (ToolCall c : searchCalls(intent_, target_missing, obs, m)) {
     c.id = "rules-" + std::to_string(++call_counter_);
     dispatcher_.dispatch(c, m, obs.perception);
   }

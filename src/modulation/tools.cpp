@@ -307,8 +307,9 @@ Reply markRegion(const ToolCallContext& ctx) {
   return Reply::applied(std::string(mode == RegionMode::kAvoid ? "avoiding " : "preferring ") + marked);
 }
 
-// explore: Look for a target that is not in view: the robot goes to the nearest place it has
-// not seen from yet and faces it, until a goal or a follow target is set.
+// explore: Look for a target that is not in view: the robot goes where a view would show most of
+// what it has not been shown yet, nearer places first, and faces it, until a goal or a follow
+// target is set.
 Reply explore(const ToolCallContext& ctx) {
   const Json& args = ctx.args;
   std::string error;
@@ -321,7 +322,7 @@ Reply explore(const ToolCallContext& ctx) {
   if (target.size() > 200) return Reply::rejected("target is longer than 200 characters");
   ctx.m.explore = target;
   return Reply::applied("exploring" + (target.empty() ? std::string() : " for " + target) +
-                        ": the robot goes to the nearest place it has not seen yet, until a goal or a follow target is set");
+                        ": the robot goes where a view shows most of what it has not seen yet, until a goal or a follow target is set");
 }
 
 struct Tool {
@@ -406,8 +407,9 @@ Json schemas(const SafetyEnvelope& env) {
                           {"required", {"target", "mode"}},
                           {"additionalProperties", false}}));
   out.push_back(function("explore",
-                         "Look for a target that is not in view: the robot goes to the nearest place it has not seen yet "
-                         "and faces the unseen side, until point_goal or set_follow_target succeeds.",
+                         "Look for a target that is not in view: the robot goes where a view would show most of what it "
+                         "has not seen yet, nearer places first, and faces that way, until point_goal or set_follow_target "
+                         "succeeds.",
                          {{"type", "object"},
                           {"properties", {{"target", {{"type", "string"}, {"description", "what to look for"}}}}},
                           {"required", Json::array()},

@@ -138,7 +138,8 @@ class Exchange {
  public:
   using Transport = std::function<HttpResult(const std::string& body)>;
 
-  Exchange(const VlmConfig& config, Transport transport) : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope) {
+  Exchange(const VlmConfig& config, Transport transport, const std::atomic<bool>* abandon = nullptr)
+      : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope), abandon_(abandon) {
     const std::string file = config.system_prompt_file.empty()
                                  ? (tasksDir() / "prompts" / (promptName(config.method) + ".md")).string()
                                  : config.system_prompt_file;
@@ -174,7 +175,14 @@ class Exchange {
         return error;
       }
       const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);
-      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 30.0)));
+      // The backoff in short slices: a modulator being destroyed does not wait it out.
+      const auto until = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                               std::chrono::duration<double>(std::min(wait, 30.0)));
+      while (std::chrono::steady_clock::now() < until) {
+        if (abandon_ && abandon_->load()) return "the modulator was shut down during a retry";
+        std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(until - std::chrono::steady_clock::now(),
+                                                                               std::chrono::milliseconds(50)));
+      }
     }
   }
 
@@ -317,6 +325,7 @@ class Exchange {
   VlmConfig config_;
   Transport transport_;
   ToolDispatcher dispatcher_;
+  const std::atomic<bool>* abandon_;  // the owner is going: stop retrying
   std::string system_prompt_;
   std::deque<Json> history_;
 };
@@ -344,7 +353,7 @@ struct VlmModulator::Impl {
     host = config.endpoint.substr(0, path_start);
     path_prefix = path_start == std::string::npos ? "" : config.endpoint.substr(path_start);
     while (!path_prefix.empty() && path_prefix.back() == '/') path_prefix.pop_back();
-    exchange = std::make_unique<Exchange>(config, [this](const std::string& body) { return post(body); });
+    exchange = std::make_unique<Exchange>(config, [this](const std::string& body) { return post(body); }, &abandon);
     worker = std::thread([this] { loop(); });
   }
   ~Impl() {
@@ -357,9 +366,12 @@ struct VlmModulator::Impl {
     worker.join();
   }
 
-  // One call, bounded as a whole: connect to last byte within timeout_s (a server that drips a
-  // byte at a time, or streams for ever, is cut off), at most max_reply_bytes of reply (after
-  // any decompression), and abandoned at once when the modulator goes.
+  // One call, bounded: the reply's body must be complete within timeout_s of the start (a
+  // server that drips it a byte at a time, or streams for ever, is cut off), at most
+  // max_reply_bytes of it (after any decompression). Connecting, sending and the status line
+  // and headers are each bounded by timeout_s as well, but only each on its own: a server that
+  // drips its headers can hold a call up to about three timeouts. A modulator being destroyed
+  // abandons the call at its next byte, or at that read's timeout.
   HttpResult post(const std::string& body) {
     HttpResult r;
     httplib::Client cli(host);

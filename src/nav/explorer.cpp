@@ -27,6 +27,8 @@ void Explorer::stop() {
   target_cell_.reset();
   chosen_at_s_ = -1e300;
   target_since_s_ = 0.0;
+  last_call_s_.reset();
+  searched_empty_ = false;
   arrived_ = false;
   looking_since_s_.reset();
   last_stamp_.reset();
@@ -75,7 +77,8 @@ std::pair<int, Vec2> Explorer::opening(const LayeredCostmap& map, Cell c, double
 }
 
 // What a view from `c` would show that no view has: rays every 5° to the view range, stopped
-// by walls and sensed obstacles, counting the unseen free cells they cross; the best window
+// by walls and sensed obstacles, counting the unseen free cells each crosses (a near cell,
+// crossed by several rays, counts for each: near unseen space weighs more); the best window
 // of the view's width gives the gain and the heading.
 Explorer::View Explorer::bestView(const LayeredCostmap& map, Cell c) const {
   constexpr int kRays = 72;
@@ -149,7 +152,7 @@ std::optional<NavGoal> Explorer::chooseFrontier(const LayeredCostmap& map, const
         reps.push_back(c);
         ++scored;
         const View view = bestView(map, c);
-        const double utility = view.unseen_cells * cell_area * std::exp(-d * grid_.resolution / params_.distance_scale_m);
+        const double utility = view.unseen_cells * cell_area * std::exp(-static_cast<double>(d) * grid_.resolution / params_.distance_scale_m);
         if (utility > best_utility) best_utility = utility, best = c, best_yaw = view.yaw;
       }
     }
@@ -195,6 +198,9 @@ void Explorer::markLookedAt(const Vec2& from, double heading) {
 
 std::optional<NavGoal> Explorer::goal(const LayeredCostmap& map, const Pose2& robot, double t_s) {
   if (!active_) return std::nullopt;
+  // Time spent on something else (a follow target in view) does not count toward giving up.
+  if (last_call_s_ && t_s - *last_call_s_ > 0.5) target_since_s_ += t_s - *last_call_s_;
+  last_call_s_ = t_s;
   if (target_ && target_cell_) {
     if ((target_->position - robot.position).norm() <= params_.reached_m && !looking_since_s_) arrived_ = true;
     if (arrived_) {
@@ -216,8 +222,10 @@ std::optional<NavGoal> Explorer::goal(const LayeredCostmap& map, const Pose2& ro
   }
   // On the way, a frontier seen meanwhile is not worth going to: choose again.
   const bool due = t_s - chosen_at_s_ >= params_.reselect_period_s;
-  if (!target_ || (due && target_cell_ && !isFrontier(map, *target_cell_))) {
+  // A search that found nothing is tried again only when due, not every tick.
+  if ((!target_ && (due || !searched_empty_)) || (target_ && due && target_cell_ && !isFrontier(map, *target_cell_))) {
     target_ = chooseFrontier(map, robot.position);
+    searched_empty_ = !target_;
     chosen_at_s_ = target_since_s_ = t_s;
     arrived_ = false;
     looking_since_s_.reset();

@@ -31,9 +31,10 @@ const Navigator::Sighting* Navigator::lastSeen(int id) const {
 
 void Navigator::remember(const NavInput& in) {
   for (const TrackedObject& t : in.tracks) {
+    if (!allFinite(t.position)) continue;  // a broken track is no sighting
     Vec2 velocity = Vec2::Zero();
     for (const TrackedPerson& p : in.people)
-      if (p.id == t.id) velocity = p.velocity;
+      if (p.id == t.id && allFinite(p.velocity)) velocity = p.velocity;
     auto it = std::find_if(sightings_.begin(), sightings_.end(), [&](const Sighting& s) { return s.id == t.id; });
     if (it == sightings_.end()) sightings_.push_back({t.id, t.position, velocity, in.time_s});
     else it->position = t.position, it->velocity = velocity, it->at_s = in.time_s;
@@ -58,7 +59,7 @@ void Navigator::refreshMarks(const NavInput& in) {
     } else if (!social.moveEntity(mark.id, seen->position)) {
       SocialEntity back = mark;
       back.position = seen->position;
-      social.setEntity(back);  // validated when it was first set
+      social.setEntity(back);  // validated when first set; remember() keeps positions finite
     }
   }
 }
@@ -248,6 +249,9 @@ TickGoal Navigator::tickGoal(const NavInput& in) {
       g.yaw = angleOf(seen->position - here);
       return g;
     }
+    // The search ends there, or after lost_target_search_s however far it got (where she was
+    // heading may be in a wall, or out of reach).
+    if (seen && in.time_s - seen->at_s > config_.lost_target_search_s) lost_target_searched_ = true;
     if (seen && !lost_target_searched_) {
       const double ahead = std::min(in.time_s - seen->at_s, config_.lost_target_horizon_s);
       const Vec2 where = seen->position + seen->velocity * ahead;  // where it was heading

@@ -36,7 +36,8 @@ struct PlannerParams {
   /// is approached to a passable cell within it (below)
   double snap_radius = 1.0;
   /// m of path per m of distance from an impassable goal: how much farther from the goal the
-  /// approach may end to save path (10: a cell 0.1 m farther must save more than 1 m of path)
+  /// approach may end to save path (10: a cell 0.1 m farther must save more than 1 m of path);
+  /// at least 1.0824
   double snap_penalty = 10.0;
   bool allow_unknown = false;      ///< whether 255 cells are passable (at cost 252)
   double replan_period_s = 1.0;    ///< s: replan at least this often
@@ -78,7 +79,14 @@ struct PlanResult {
 /// A* with buffers reused across calls (no allocation once they have grown to the map size).
 class AStarPlanner {
  public:
-  explicit AStarPlanner(PlannerParams params = {}) : params_(params) {}
+  /// Throws lisn::Error for a snap_radius that is negative or not finite, a snap_penalty
+  /// below 1.0824 (the approach search's stopping bound needs it) or a negative cost_weight.
+  explicit AStarPlanner(PlannerParams params = {}) : params_(params) {
+    if (!(params_.snap_radius >= 0.0 && std::isfinite(params_.snap_radius)) || !(params_.snap_penalty >= kMinSnapPenalty) ||
+        !std::isfinite(params_.snap_penalty) || !(params_.cost_weight >= 0.0 && std::isfinite(params_.cost_weight)))
+      throw Error("PlannerParams: snap_radius must be finite and >= 0, snap_penalty finite and >= 1.0824, cost_weight finite and >= 0");
+  }
+  static constexpr double kMinSnapPenalty = 1.0824;  ///< octile ÷ Euclidean distance, at most
   [[nodiscard]] const PlannerParams& params() const { return params_; }
 
   [[nodiscard]] bool passable(std::uint8_t c) const {
@@ -144,9 +152,12 @@ class AStarPlanner {
       const Cell c = g.cellAt(ci);
       const double g_here = g_cost_[ci];
       if (approach) {
-        // Keys rise monotonically, and a cell's objective is at least its key / (octile ÷
-        // Euclidean ≤ 1.0824) less a cell: once past that bound, nothing better remains.
-        if (best_approach && (g_here + heuristic(g, c, aim)) / 1.0824 - g.resolution >= best_objective) break;
+        // Keys rise monotonically. For a disc cell d reached through this one, its objective
+        // g(d) + k·|d − goal| ≥ g + octile(c, d) + k·|d − goal| ≥ key − 0.77 cells, since
+        // octile(c, aim) ≤ octile(c, d) + 1.0824·|d − aim| and |d − aim| ≤ |d − goal| + 0.71
+        // cells, when k = snap_penalty ≥ 1.0824 (octile ÷ Euclidean at most): once the key is
+        // a cell past the best objective, nothing better remains.
+        if (best_approach && g_here + heuristic(g, c, aim) - g.resolution >= best_objective) break;
         const double d = (g.cellCenter(c) - goal).norm();
         if (d <= params_.snap_radius && g_here + params_.snap_penalty * d < best_objective) {
           best_objective = g_here + params_.snap_penalty * d;

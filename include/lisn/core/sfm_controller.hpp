@@ -150,8 +150,11 @@ class SfmController {
     // turning to and fro as the forces of a person close by swing with the heading). Follow
     // the plan, which keeps off walls and objects, on the desired force alone until the
     // robot has moved; the rollout check still guards against people and points.
-    if (!stall_anchor_ || (robot.pose.position - stall_anchor_->first).norm() > kStallProgress)
-      stall_anchor_ = {robot.pose.position, in.time_s};
+    if (!stall_anchor_ || (robot.pose.position - stall_anchor_->first).norm() > kStallProgress ||
+        (goal - stall_goal_).norm() > p.goal_tolerance) {
+      stall_anchor_ = {robot.pose.position, in.time_s};  // progress, or a new goal: the clock starts again
+      stall_goal_ = goal;
+    }
     if (p.stall_timeout_s > 0.0 && in.time_s - stall_anchor_->second >= p.stall_timeout_s) {
       cmd.forces.total = cmd.forces.desired;
       cmd.unfrozen = true;
@@ -360,6 +363,7 @@ class SfmController {
   ControllerParams params_;
   std::optional<double> last_time_s_{};
   std::optional<std::pair<Vec2, double>> stall_anchor_{};  ///< where and when the robot last made progress
+  Vec2 stall_goal_ = Vec2::Zero();                          ///< the goal it was making progress toward
   static constexpr double kStallProgress = 0.15;            ///< m: moving this far is progress
   std::vector<SfmAgent> people_{};
   std::vector<Vec2> near_points_{};

@@ -14,7 +14,7 @@
 ///   always        → segment_social_entities{person} (people seen become entities)
 ///   the go-to or follow target not in view, and the fast loop has no goal from an earlier view
 ///   (nor the follow target in its tracker's view) → explore{X}, sfm_obstacle_weight and
-///   sfm_people_weight one step (5) above the current ones
+///   sfm_people_weight one step (5) above the manner's (or the defaults)
 /// An instruction with none of these intents gets a clear note and the safe default: stand
 /// still (max_lin_vel 0), rather than a guess.
 
@@ -51,7 +51,8 @@ class RuleBasedModulator final : public SyncModulator {
   Modulation compute(const Observation& obs) override;
 
  private:
-  [[nodiscard]] std::vector<ToolCall> searchCalls(const InstructionIntent& in, bool target_missing, const Observation& obs) const;
+  [[nodiscard]] std::vector<ToolCall> searchCalls(const InstructionIntent& in, bool target_missing, const Observation& obs,
+                                                  const Modulation& m) const;
   ToolDispatcher dispatcher_;
   std::string parsed_for_;
   InstructionIntent intent_;

@@ -32,7 +32,7 @@ struct VlmConfig {
   std::string endpoint;            ///< base URL, http or https, e.g. "http://127.0.0.1:8000/v1"
   std::string model;               ///< e.g. "gpt-4o"
   std::string api_key_env;         ///< the environment variable holding the key; empty: no key
-  double timeout_s = 60.0;         ///< per HTTP call, as a whole: connect to the reply's last byte
+  double timeout_s = 60.0;         ///< per HTTP call: its reply complete within it (connect, send and headers each within it too)
   std::size_t max_reply_bytes = std::size_t{16} << 20;  ///< a longer reply (decompressed) is dropped
   int retries = 2;                 ///< extra attempts for 429 and 5xx
   double retry_base_s = 0.5;       ///< backoff base (doubled each attempt, jittered) without Retry-After

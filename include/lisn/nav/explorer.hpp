@@ -2,8 +2,8 @@
 #pragma once
 /// \file
 /// Explore mode: how the robot looks for a target it cannot see (the paper's "exploratory
-/// tasks"; the slow loop's `explore` tool). While active, the Explorer marks what the LiDAR
-/// has seen on a coarse grid and sends the robot to the nearest frontier: a free, seen cell
+/// tasks"; the slow loop's `explore` tool). While active, the Explorer marks what the slow
+/// loop has been shown on a coarse grid and sends the robot to a frontier: a free, seen cell
 /// next to free cells not seen yet (Yamauchi 1997, "A frontier-based approach for autonomous
 /// exploration"), chosen by what a view from there would show that no view has, discounted by
 /// the path to it (a next-best-view utility), and faced that way, so that the camera, and with
@@ -30,13 +30,13 @@ struct ExploreParams {
   /// What counts as seen: the beams within this field of view about the heading, where the
   /// camera looks (the slow loop finds its targets in the camera's view, not the LiDAR's).
   double view_fov_rad = kPi / 2.0;
-  double give_up_s = 10.0;        ///< a frontier not reached in this long is given up
+  double give_up_s = 10.0;        ///< a frontier not reached in this long (while exploring) is given up
   int min_unseen_cells = 6;       ///< a frontier must open onto at least this many unseen free cells…
   double opening_radius_m = 1.5;  ///< …within this radius
   /// A frontier's unseen area counts e^(−path / this) (m): a near frontier opening up little
   /// loses to a farther one opening up much.
   double distance_scale_m = 10.0;
-  double reached_m = 0.5;         ///< a frontier this close is reached: the next is chosen
+  double reached_m = 0.5;         ///< a frontier this close is reached: the robot turns to face it and looks
   double reselect_period_s = 1.0; ///< the frontier is checked again this often
 };
 
@@ -98,7 +98,9 @@ class Explorer {
   std::optional<NavGoal> target_;
   std::optional<Cell> target_cell_;
   double chosen_at_s_ = -1e300;
-  double target_since_s_ = 0.0;  ///< when the current frontier was chosen
+  double target_since_s_ = 0.0;  ///< when the current frontier was chosen (shifted by pauses)
+  std::optional<double> last_call_s_;  ///< the last goal() call
+  bool searched_empty_ = false;        ///< the last search found no frontier
   bool arrived_ = false;                   ///< the robot reached the current frontier
   std::optional<double> looking_since_s_;  ///< when it faced the frontier's unseen side there (within a quarter of the view)
   std::optional<double> last_view_s_;      ///< when the slow loop was last sent a view

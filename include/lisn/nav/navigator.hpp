@@ -13,7 +13,8 @@
 /// under the same validation and safety envelope as always: parameters by name and range
 /// (ParamError), entity and band costs by range, marks only on ids perception has had; what is refused
 /// becomes a note of the ModulationEvent, never an exception. tick() allocates nothing in
-/// steady state (tests/test_allocation.cpp).
+/// steady state (tests/test_allocation.cpp); it may when perception reports more ids than
+/// reserve_people + 8 for the first time, or when a dropped mark comes back.
 
 #include "lisn/core/costmap.hpp"
 #include "lisn/core/planner.hpp"
@@ -48,6 +49,8 @@ struct NavigatorConfig {
   /// A lost follow target is looked for where it was heading: its last-seen position moved on
   /// by its last velocity for the time since, up to this long.
   double lost_target_horizon_s = 3.0;
+  /// The search for a lost follow target ends this long after it was last seen, reached or not.
+  double lost_target_search_s = 10.0;
   ExploreParams explore{};
   /// Buffer sizes reserved up front, so that the first ticks do not grow them.
   std::size_t reserve_people = 16;
