@@ -62,18 +62,15 @@ bool Explorer::free(const LayeredCostmap& map, Cell c) const {
   return grid_.contains(c) && map.costAt(grid_.cellCenter(c)) < cost::kInscribed;
 }
 
-std::pair<int, Vec2> Explorer::opening(const LayeredCostmap& map, Cell c, double radius_m) const {
+int Explorer::unseenFreeAround(const LayeredCostmap& map, Cell c, double radius_m) const {
   const int r = grid_.cellsFor(radius_m);
   int count = 0;
-  Vec2 sum = Vec2::Zero();
   for (int dy = -r; dy <= r; ++dy)
     for (int dx = -r; dx <= r; ++dx) {
       const Cell k{c.x + dx, c.y + dy};
-      if (dx * dx + dy * dy > r * r || !grid_.contains(k) || seen(k) || !free(map, k)) continue;
-      ++count;
-      sum += grid_.cellCenter(k);
+      if (dx * dx + dy * dy <= r * r && grid_.contains(k) && !seen(k) && free(map, k)) ++count;
     }
-  return {count, count > 0 ? Vec2(sum / count) : grid_.cellCenter(c)};
+  return count;
 }
 
 // What a view from `c` would show that no view has: rays every 5° to the view range, stopped
@@ -116,7 +113,7 @@ bool Explorer::isFrontier(const LayeredCostmap& map, Cell c) const {
   constexpr int kDx[4] = {1, -1, 0, 0}, kDy[4] = {0, 0, 1, -1};
   for (int k = 0; k < 4; ++k) {
     const Cell n{c.x + kDx[k], c.y + kDy[k]};
-    if (grid_.contains(n) && !seen(n) && free(map, n)) return opening(map, c, params_.opening_radius_m).first >= params_.min_unseen_cells;
+    if (grid_.contains(n) && !seen(n) && free(map, n)) return unseenFreeAround(map, c, params_.opening_radius_m) >= params_.min_unseen_cells;
   }
   return false;
 }
@@ -140,16 +137,15 @@ std::optional<NavGoal> Explorer::chooseFrontier(const LayeredCostmap& map, const
   double best_utility = 0.0;
   std::optional<Cell> best;
   double best_yaw = 0.0;
-  std::vector<Cell>& reps = reps_;
-  reps.clear();
+  reps_.clear();
   for (std::size_t head = 0; head < queue_.size() && scored < kCandidates; ++head) {
     const Cell c = grid_.cellAt(queue_[head]);
     const std::uint32_t d = depth_[queue_[head]];
     if (isFrontier(map, c)) {
       const Vec2 at = grid_.cellCenter(c);
-      const bool near_scored = std::any_of(reps.begin(), reps.end(), [&](Cell r) { return (grid_.cellCenter(r) - at).norm() < 1.0; });
+      const bool near_scored = std::any_of(reps_.begin(), reps_.end(), [&](Cell r) { return (grid_.cellCenter(r) - at).norm() < 1.0; });
       if (!near_scored) {
-        reps.push_back(c);
+        reps_.push_back(c);
         ++scored;
         const View view = bestView(map, c);
         const double utility = view.unseen_cells * cell_area * std::exp(-static_cast<double>(d) * grid_.resolution / params_.distance_scale_m);

@@ -77,8 +77,8 @@ class Explorer {
  private:
   [[nodiscard]] bool free(const LayeredCostmap& map, Cell c) const;
   [[nodiscard]] bool seen(Cell c) const { return seen_[grid_.index(c)] != 0; }
-  /// The unseen free cells around `c` within `radius_m`: count and centroid.
-  [[nodiscard]] std::pair<int, Vec2> opening(const LayeredCostmap& map, Cell c, double radius_m) const;
+  /// How many unseen free cells lie within `radius_m` of `c`.
+  [[nodiscard]] int unseenFreeAround(const LayeredCostmap& map, Cell c, double radius_m) const;
   struct View {
     int unseen_cells = 0;
     double yaw = 0.0;
