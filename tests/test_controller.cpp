@@ -89,10 +89,11 @@ TEST_CASE("obstacle ahead: the rollout check stops the robot, it does not revers
   SfmController c(ControllerParams{.sfm_obstacle_weight = 0.0});
   const auto path = straightPath(Vec2(0, 0), Vec2(5, 0));
   // A wall 0.6 m ahead of the centre (clearance 0.27 m), robot at 2 m/s. The wall blocks the
-  // straight way to every path point from x = 0.3 on (they pass within 0.33 m of it), so the
-  // local goal is (0.2, 0), at the goal radius: the desired force brakes (−v/τ) to 1.6 m/s.
-  // The rollout drives 2 × 0.1 s at ≈ 1.6 m/s, then brakes, ending ≈ 0.38 m on, inside
-  // robot_radius + 0.05 of the wall: stop — as hard as the limits allow, 2 − 10·0.1 = 1 m/s.
+  // straight way to every path point from x = 0.3 on (they pass within 0.33 m of it); (0.2, 0)
+  // is clear but at the goal radius, where nothing pulls, so the local goal is the way on,
+  // (0.3, 0), and the desired force is (2 − 2)/τ = 0. The rollout drives 2 × 0.1 s at 2 m/s,
+  // then brakes, ending ≈ 0.5 m on, inside robot_radius + 0.05 of the wall: stop — as hard
+  // as the limits allow, 2 − 10·0.1 = 1 m/s.
   std::vector<Vec2> wall;
   for (double y = -1.0; y <= 1.0; y += 0.05) wall.emplace_back(0.6, y);
   auto in = inputAt({Vec2(0, 0), 0.0}, path, 2.0);
@@ -101,7 +102,8 @@ TEST_CASE("obstacle ahead: the rollout check stops the robot, it does not revers
   CHECK(cmd.status == ControllerStatus::kStoppedCollisionAhead);
   CHECK_THAT(cmd.linear, WithinAbs(1.0, 1e-12));
   CHECK(cmd.forces.obstacle.norm() == 0.0);
-  CHECK_THAT(cmd.local_goal.x(), WithinAbs(0.2, 1e-9));
+  CHECK_THAT(cmd.local_goal.x(), WithinAbs(0.3, 1e-9));
+  CHECK_THAT(cmd.forces.desired.norm(), WithinAbs(0.0, 1e-9));
 
   SECTION("already in contact, the robot may still turn and drive away") {
     auto away = straightPath(Vec2(0, 0), Vec2(-5, 0));
@@ -214,6 +216,45 @@ TEST_CASE("frozen 5 s without progress: the plan is followed on the desired forc
     in.time_s = 0.1 * k;
     REQUIRE(never.computeCommand(in).status == ControllerStatus::kStoppedOpposingForces);
   }
+}
+
+TEST_CASE("frozen behind a person while following: a goal that moves on with the target is the same goal", "[core][controller]") {
+  // The opposing-forces case, with the goal drifting 5 cm a step (a follow goal moving on with
+  // a walking target): still unfrozen after 5 s. A goal that jumps 1 m or more is new.
+  SfmController c(ControllerParams{.sfm_obstacle_weight = 60.0});
+  const std::array<Vec2, 1> ahead{Vec2(0.75, 0.0)};
+  std::array<Vec2, 2> path{Vec2(0, 0), Vec2(0.3, 0)};
+  auto in = inputAt({Vec2(0, 0), 0.0}, path);
+  in.obstacle_points = ahead;
+  bool unfrozen = false;
+  for (int k = 0; k <= 50; ++k) {
+    in.time_s = 0.1 * k;
+    path[1] = Vec2(0.3, 0.05 * k);  // 2.5 m in all: the old rule (0.2 m from the first) restarted it
+    in.path = path;
+    unfrozen = c.computeCommand(in).unfrozen;
+    INFO("t = " << in.time_s);
+    if (k < 50) REQUIRE_FALSE(unfrozen);
+  }
+  CHECK(unfrozen);
+  path[1] = Vec2(0.3, -1.5);  // jumped 4 m: a new goal, the clock starts again
+  in.path = path;
+  in.time_s = 5.1;
+  CHECK_FALSE(c.computeCommand(in).unfrozen);
+}
+
+TEST_CASE("a path point closer than the goal tolerance is never the local goal while the path goes on", "[core][controller]") {
+  SfmController c;  // goal_tolerance 0.2 m, robot_radius 0.267 m
+  const std::vector<Vec2> path{Vec2(0, 0), Vec2(0.1, 0), Vec2(0.3, 0), Vec2(0.5, 0), Vec2(0.7, 0)};
+  // An obstacle point at (0.4, 0.2): the segment to (0.3, 0) ends 0.224 m from it (blocked),
+  // the one to (0.1, 0) passes 0.36 m away (clear) but ends 0.1 m from the robot, where the
+  // desired force is zero. The way forward is the first point beyond 0.2 m: (0.3, 0).
+  const std::array<Vec2, 1> person_edge{Vec2(0.4, 0.2)};
+  const Vec2 goal = c.localGoal(path, Vec2(0, 0), person_edge);
+  CHECK_THAT(goal.x(), WithinAbs(0.3, 1e-12));
+  CHECK_THAT(goal.y(), WithinAbs(0.0, 1e-12));
+  // The last point is the goal however close: there the robot has arrived.
+  const std::vector<Vec2> short_path{Vec2(0, 0), Vec2(0.1, 0)};
+  CHECK_THAT(c.localGoal(short_path, Vec2(0, 0)).x(), WithinAbs(0.1, 1e-12));
 }
 
 TEST_CASE("the local goal is never round a corner the robot would cut", "[core][controller]") {

@@ -301,7 +301,7 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     CHECK(called.back() == "update_sfm_param");
     CHECK(std::count(called.begin(), called.end(), "explore") == 0);
   }
-  SECTION("a person never seen is waited for; one followed and lost is looked for") {
+  SECTION("a person not in view is looked for, never seen or followed and lost; one the tracker has is not") {
     lisn::RuleBasedModulator rules;
     struct Blind final : lisn::PerceptionTools {
       std::vector<lisn::PerceivedInstance> segment(std::span<const std::string>) override { return {}; }
@@ -310,7 +310,7 @@ TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rul
     obs.perception = &nobody;
     obs.instruction = "Follow the nurse";
     rules.request(obs);
-    CHECK_FALSE(rules.wait()->modulation.explore);
+    CHECK(rules.wait()->modulation.explore == std::optional<std::string>("nurse"));
     obs.navigator.follow = lisn::NavigatorReport::Follow{.target_id = 2, .label = "nurse", .in_view = false, .last_seen_s = 3.0};
     rules.request(obs);
     CHECK(rules.wait()->modulation.explore == std::optional<std::string>("nurse"));

@@ -373,3 +373,45 @@ TEST_CASE("the explorer faces where a view would show most of what no view has, 
   CHECK(ex.seenCells() == 0);
   CHECK_FALSE(ex.goal(map, {at, 0.0}, 2.0));
 }
+
+TEST_CASE("explore mode faces a person a view showed until the slow loop answers that view", "[nav][issue16]") {
+  auto nav = roomNavigator();
+  const lisn::RobotState robot{{Vec2(5, 5), 0.0}, 0.0, 0.0};  // facing east
+  lisn::Modulation look;
+  look.explore = "doctor";
+  nav.schedule(reply(look), 0.0);
+  // Person 7 south-east, 40° right of the heading: inside the 90° view. Person 8 behind.
+  const Vec2 seven(6.5, 5.0 - 1.5 * std::tan(40.0 * lisn::kPi / 180.0));
+  const lisn::TrackedObject tracks[] = {{7, seven}, {8, Vec2(3, 5)}};
+  const lisn::TrackedPerson people[] = {{7, seven, Vec2::Zero()}, {8, Vec2(3, 5), Vec2::Zero()}};
+  nav.tick({.time_s = 0.0, .robot = robot, .people = people, .tracks = tracks});
+  CHECK_FALSE(nav.report(0.0).watching);
+  nav.viewSent(0.5);  // the view shows person 7, not person 8 (behind)
+  REQUIRE(nav.report(0.5).watching == std::optional<int>(7));
+  CHECK(nav.report(0.5).describe(0.5) ==
+        "Exploring, looking for: doctor; facing person #7 until you answer the view that showed them.\n");
+  // Watching: the robot holds its place and turns right, to face person 7.
+  nav.tick({.time_s = 0.6, .robot = robot, .people = people, .tracks = tracks});
+  const auto cmd = nav.tick({.time_s = 0.7, .robot = robot, .people = people, .tracks = tracks});
+  CHECK(cmd.linear == 0.0);
+  CHECK(cmd.angular < 0.0);
+  // A reply to an older view does not end the watch; the reply to that view does, and the
+  // person it answered about is not watched again.
+  nav.schedule(reply(look, 0.4), 1.0);
+  nav.tick({.time_s = 1.0, .robot = robot, .people = people, .tracks = tracks});
+  CHECK(nav.report(1.0).watching == std::optional<int>(7));
+  nav.schedule(reply(look, 0.5), 1.1);
+  nav.tick({.time_s = 1.1, .robot = robot, .people = people, .tracks = tracks});
+  CHECK_FALSE(nav.report(1.1).watching);
+  nav.viewSent(1.5);
+  CHECK_FALSE(nav.report(1.5).watching);
+  // A goal ends explore mode, and with it what was answered: a new search watches again.
+  lisn::Modulation go;
+  go.goal = Vec2(8, 8);
+  nav.schedule(reply(go, 1.5), 2.0);
+  nav.tick({.time_s = 2.0, .robot = robot, .people = people, .tracks = tracks});
+  nav.schedule(reply(look, 2.0), 2.1);
+  nav.tick({.time_s = 2.1, .robot = robot, .people = people, .tracks = tracks});
+  nav.viewSent(2.5);
+  CHECK(nav.report(2.5).watching == std::optional<int>(7));
+}

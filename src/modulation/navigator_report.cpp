@@ -41,6 +41,11 @@ std::string NavigatorReport::describe(double now_s) const {
   if (exploring) {
     out += "Exploring, looking for: ";
     out += exploring->empty() ? std::string("(unnamed)") : *exploring;
+    if (watching) {
+      out += "; facing person #";
+      out += std::to_string(*watching);
+      out += " until you answer the view that showed them";
+    }
     out += ".\n";
   }
   if (goal) {

@@ -146,11 +146,11 @@ std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& i
                                                       const Observation& obs, const Modulation& m) const {
   std::vector<ToolCall> calls;
   const NavigatorReport& nav = obs.navigator;
-  // A person not seen yet may walk into view: wait for them. One followed and lost is
-  // looked for (the fast loop first goes to where they were heading).
-  const bool person_never_seen = !in.follow.empty() && !nav.follow;
+  // A person not in view is looked for, whether never seen (standing still, the robot shows
+  // the slow loop only what is ahead of it, and the explorer faces anyone new a view showed)
+  // or followed and lost (the fast loop first goes to where they were heading).
   const bool following_in_view = nav.follow && nav.follow->in_view;
-  if (!target_missing || person_never_seen || following_in_view || (in.follow.empty() && nav.goal)) return calls;
+  if (!target_missing || following_in_view || (in.follow.empty() && nav.goal)) return calls;
   // From the value this update's manner set, else the default: not from the current value,
   // which holds the last update's raise (raising that would climb every request).
   auto raised = [&](const char* name) {

@@ -36,9 +36,39 @@ void Navigator::remember(const NavInput& in) {
     for (const TrackedPerson& p : in.people)
       if (p.id == t.id && allFinite(p.velocity)) velocity = p.velocity;
     auto it = std::find_if(sightings_.begin(), sightings_.end(), [&](const Sighting& s) { return s.id == t.id; });
-    if (it == sightings_.end()) sightings_.push_back({t.id, t.position, velocity, in.time_s});
-    else it->position = t.position, it->velocity = velocity, it->at_s = in.time_s;
+    const bool person = std::any_of(in.people.begin(), in.people.end(), [&](const TrackedPerson& p) { return p.id == t.id; });
+    if (it == sightings_.end()) sightings_.push_back({t.id, t.position, velocity, in.time_s, person});
+    else it->position = t.position, it->velocity = velocity, it->at_s = in.time_s, it->person = person;
   }
+  last_pose_ = in.robot.pose;
+}
+
+void Navigator::stopExploring() {
+  explorer_.stop();
+  explore_for_.reset();
+  watch_.reset();
+  answered_people_.clear();
+}
+
+void Navigator::viewSent(double t_s) {
+  explorer_.viewSent(t_s);
+  if (!explorer_.active() || watch_) return;
+  // The nearest person in the camera's field of view now, fresh, and not answered about yet.
+  const ExploreParams& view = config_.explore;
+  const Sighting* nearest = nullptr;
+  double nearest_d = view.view_range_m;
+  for (const Sighting& s : sightings_) {
+    if (!s.person || t_s - s.at_s > config_.entity_timeout_s + 1e-9) continue;
+    if (std::find(answered_people_.begin(), answered_people_.end(), s.id) != answered_people_.end()) continue;
+    const Vec2 rel = s.position - last_pose_.position;
+    const double d = rel.norm();
+    // Shown if any of the person is in the field of view, not only their centre.
+    const double half_width = std::atan2(controller_.params().people_radius, std::max(d, 1e-9));
+    if (d > nearest_d || std::abs(wrapAngle(angleOf(rel) - last_pose_.yaw)) > 0.5 * view.view_fov_rad + half_width)
+      continue;
+    nearest = &s, nearest_d = d;
+  }
+  if (nearest) watch_ = Watch{nearest->id, t_s};
 }
 
 void Navigator::keepMark(const SocialEntity& e) {
@@ -70,6 +100,12 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
   ev.requested_at_s = reply.requested_at_s;
   ev.applied_at_s = in.time_s;
   const Modulation& m = reply.modulation;
+  // The slow loop has answered the view that showed the watched person: if it goes on
+  // exploring, that person was not what it looks for.
+  if (watch_ && reply.requested_at_s >= watch_->view_s - 1e-9) {
+    answered_people_.push_back(watch_->id);
+    watch_.reset();
+  }
   ev.notes = m.notes;
   ev.text = m.text;
   ev.calls = m.calls;
@@ -112,7 +148,7 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
     } else {
       follow_ = m.follow;
       lost_target_searched_ = false;
-      explorer_.stop(), explore_for_.reset();
+      stopExploring();
       SocialEntity band_entity{.id = m.follow->target_id, .position = seen->position,
                                .inflation_radius = std::min(5.0, m.follow->band.d_max + 1.0)};
       band_entity.band = SocialEntity::Band{.d_min = m.follow->band.d_min, .d_max = m.follow->band.d_max};
@@ -151,7 +187,7 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
   if (m.goal) {
     const auto [taken, word] = loop_->takeGoal(NavGoal{*m.goal, m.goal_yaw}, in, config_.robot_radius_m);
     goal_ = taken;
-    explorer_.stop(), explore_for_.reset();
+    stopExploring();
     summary << word << ":(" << taken.position.x() << "," << taken.position.y() << ") ";
   } else if (m.explore && !m.follow) {
     // Explore until a goal or a follow target is set; what was seen so far stays seen.
@@ -263,6 +299,13 @@ TickGoal Navigator::tickGoal(const NavInput& in) {
       lost_target_searched_ = true;
     }
   }
+  if (explorer_.active() && watch_) {
+    if (const Sighting* seen = lastSeen(watch_->id)) {
+      g.position = here;
+      g.yaw = angleOf(seen->position - here);
+      return g;
+    }
+  }
   if (const auto look = explorer_.goal(costmap_, in.robot.pose, in.time_s)) {
     g.position = look->position, g.yaw = look->yaw;
     return g;
@@ -284,6 +327,7 @@ NavigatorReport Navigator::report(double now_s) const {
     r.follow = f;
   }
   if (explorer_.active()) r.exploring = explore_for_.value_or("");
+  if (explorer_.active() && watch_) r.watching = watch_->id;
   for (const RegionMark& mark : costmap_.regions().marks())
     r.regions.push_back(std::string(mark.mode == RegionMode::kAvoid ? "avoid: " : "prefer: ") + mark.label);
   return r;

@@ -150,11 +150,13 @@ class SfmController {
     // turning to and fro as the forces of a person close by swing with the heading). Follow
     // the plan, which keeps off walls and objects, on the desired force alone until the
     // robot has moved; the rollout check still guards against people and points.
+    // A new goal is one that jumped since the last step; a goal that moves on with a walking
+    // follow target (a few cm a step) is the same goal, or a robot wedged behind a person
+    // while following would never be unfrozen.
     if (!stall_anchor_ || (robot.pose.position - stall_anchor_->first).norm() > kStallProgress ||
-        (goal - stall_goal_).norm() > p.goal_tolerance) {
+        (goal - stall_goal_).norm() > kNewGoalJump)
       stall_anchor_ = {robot.pose.position, in.time_s};  // progress, or a new goal: the clock starts again
-      stall_goal_ = goal;
-    }
+    stall_goal_ = goal;
     if (p.stall_timeout_s > 0.0 && in.time_s - stall_anchor_->second >= p.stall_timeout_s) {
       cmd.forces.total = cmd.forces.desired;
       cmd.unfrozen = true;
@@ -200,7 +202,7 @@ class SfmController {
   /// of `position` (as the reference) that the robot can reach in a straight line — no
   /// obstacle point within robot_radius of the segment, so the goal never lies round a corner
   /// the robot would cut — then moved along the next segment to where it leaves that circle
-  /// (if that stays reachable). When no point qualifies, the closest path point.
+  /// (if that stays reachable). When no point qualifies, the first point after the closest that lies beyond goal_tolerance.
   [[nodiscard]] Vec2 localGoal(std::span<const Vec2> path, const Vec2& position,
                                std::span<const Vec2> obstacles = {}) const {
     const double r = params_.local_goal_dist;
@@ -219,8 +221,12 @@ class SfmController {
       return true;
     };
     for (std::size_t i = path.size(); i-- > 0;) {
-      if ((path[i] - position).norm() > r || !reachable(path[i])) continue;
+      const double d = (path[i] - position).norm();
+      if (d > r || !reachable(path[i])) continue;
       if (i + 1 == path.size()) return path[i];
+      // Closer than the goal tolerance, a point pulls no more (the desired force ends there):
+      // it is no way forward.
+      if (d <= params_.goal_tolerance) break;
       // Solve |path[i] + s·seg − position| = r for the largest s in [0, 1].
       const Vec2 seg = path[i + 1] - path[i];
       const Vec2 rel = path[i] - position;
@@ -236,8 +242,12 @@ class SfmController {
       const double d = (path[i] - position).squaredNorm();
       if (d < best_d) best_d = d, best = i;
     }
-    // The closest point is usually behind: take the next one, the way forward.
-    return path[std::min(best + 1, path.size() - 1)];
+    // The closest point is usually behind: take the way forward, the first point beyond the
+    // goal tolerance (a point closer than that has no desired force, and the robot would
+    // stand still with its plan ahead of it).
+    std::size_t next = std::min(best + 1, path.size() - 1);
+    while (next + 1 < path.size() && (path[next] - position).norm() <= params_.goal_tolerance) ++next;
+    return path[next];
   }
 
  private:
@@ -363,8 +373,9 @@ class SfmController {
   ControllerParams params_;
   std::optional<double> last_time_s_{};
   std::optional<std::pair<Vec2, double>> stall_anchor_{};  ///< where and when the robot last made progress
-  Vec2 stall_goal_ = Vec2::Zero();                          ///< the goal it was making progress toward
+  Vec2 stall_goal_ = Vec2::Zero();                          ///< the last step's goal
   static constexpr double kStallProgress = 0.15;            ///< m: moving this far is progress
+  static constexpr double kNewGoalJump = 1.0;               ///< m: a goal that jumps this far in a step is new
   std::vector<SfmAgent> people_{};
   std::vector<Vec2> near_points_{};
 };

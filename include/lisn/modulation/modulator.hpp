@@ -150,6 +150,7 @@ struct NavigatorReport {
   std::optional<Vec2> goal;             ///< the goal being driven to, if any
   std::optional<Follow> follow;
   std::optional<std::string> exploring; ///< what explore mode looks for, when it is on
+  std::optional<int> watching;          ///< explore mode: the person faced until the view that showed them is answered
   std::vector<std::string> regions;     ///< the marked regions, "avoid: Forbidden Zone 5"
   /// One line per fact, for the model ("Follow target doctor (#3): not in view since 12.4 s,
   /// last seen at (-15.0, 5.1).").

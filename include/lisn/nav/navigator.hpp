@@ -101,8 +101,11 @@ class Navigator {
   /// What the slow loop is told at a request made at `now_s` (Observation::navigator).
   [[nodiscard]] NavigatorReport report(double now_s) const;
   /// Tells the navigator that the slow loop was sent the camera's view at `t_s` (explore mode
-  /// holds each look until a view of it has gone: lisn/nav/explorer.hpp).
-  void viewSent(double t_s) { explorer_.viewSent(t_s); }
+  /// holds each look until a view of it has gone: lisn/nav/explorer.hpp). In explore mode, a
+  /// person that view showed and the slow loop has not answered about is watched (faced,
+  /// from where the robot stands) until the reply to that view is applied: it may be whom
+  /// the slow loop looks for, and turning away to the next frontier would lose them.
+  void viewSent(double t_s);
 
   /// Every modulation applied so far, in order.
   [[nodiscard]] const std::vector<ModulationEvent>& events() const { return events_; }
@@ -122,6 +125,12 @@ class Navigator {
     Vec2 position = Vec2::Zero();
     Vec2 velocity = Vec2::Zero();  ///< a person's, as perception had it; zero for objects
     double at_s = 0.0;
+    bool person = false;
+  };
+  /// Explore mode: a person a view showed, faced until the reply to that view (viewSent()).
+  struct Watch {
+    int id = 0;
+    double view_s = 0.0;
   };
   [[nodiscard]] const Sighting* lastSeen(int id) const;
   void remember(const NavInput& in);
@@ -131,6 +140,7 @@ class Navigator {
   [[nodiscard]] bool seesAcross(const Vec2& a, const Vec2& b) const;
   void keepMark(const SocialEntity& e);
   void rebuildRegionEdges();
+  void stopExploring();
   std::span<const Vec2> obstaclePoints(const NavInput& in);
 
   NavigatorConfig config_;
@@ -145,6 +155,9 @@ class Navigator {
   std::optional<VelocityHint> hint_;
   std::optional<std::string> explore_for_;  ///< what explore mode looks for
   bool lost_target_searched_ = false;       ///< the lost follow target's last-seen point was reached
+  std::optional<Watch> watch_;              ///< explore mode: the person being watched
+  std::vector<int> answered_people_;        ///< explore mode: people watched and answered about
+  Pose2 last_pose_{};                       ///< the robot's pose at the last tick
   std::vector<Sighting> sightings_;         ///< by id, in order first seen
   std::vector<SocialEntity> marks_;         ///< the social entities the slow loop put on ids
   std::vector<std::string> region_labels_; ///< region mark id − 1 → label: a label is marked once
