@@ -17,6 +17,7 @@ add_executable(lisn_tests
   test_tasks.cpp
   test_camera.cpp
   test_modulation.cpp
+  test_names.cpp
   test_vlm.cpp
   test_navigator.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json

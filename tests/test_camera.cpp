@@ -164,7 +164,7 @@ TEST_CASE("the yellow-line zones are visible from the start of Forklift Carefull
   const auto zones = perception.segment(f, world, names);
   REQUIRE_FALSE(zones.empty());
   for (const auto& z : zones) {
-    CHECK(z.cls == "forbidden zone");
+    CHECK(z.cls == "yellow marking");  // the query's words, as the matcher compares them
     CHECK(z.is_region);
     CHECK(z.name.rfind("Forbidden Zone", 0) == 0);
     CHECK(z.footprint.size() == 4);
@@ -196,13 +196,10 @@ TEST_CASE("segment: the doctor when visible, not when occluded; synonyms", "[sim
   const std::vector<std::string> unknown{"unicorn"};
   CHECK(perception.segment(f, world, unknown).empty());
 
-  CHECK(Perception::canonicalClass("The Physician", scene) == "doctor");
-  CHECK(Perception::canonicalClass("pallet jack", scene) == "forklift");
-  CHECK(Perception::canonicalClass("front desk", scene) == "reception desk");
-  CHECK(Perception::canonicalClass("ward", scene) == "patient room");
-  CHECK(Perception::canonicalClass("yellow line", scene) == "forbidden zone");
-  CHECK(Perception::canonicalClass("Pedestrians", scene) == "person");
-  CHECK(Perception::findClassInText("Head to the front desk, please", scene) == "reception desk");
+  // Synonyms and articles, through the scene vocabulary (tests/test_names.cpp has the rest).
+  const std::vector<std::string> physician{"The Physician"};
+  REQUIRE(perception.segment(f, world, physician).size() == 1);
+  CHECK(perception.segment(f, world, physician)[0].name == "Doctor_1");
 
   SECTION("drawDetections tints the mask and outlines the box on a copy") {
     const Image drawn = drawDetections(f, docs);
@@ -246,8 +243,11 @@ TEST_CASE("point lands in front of the reception desk, inside Reception", "[sim]
   }
   const PointAnswer none = perception.point(f, world, "the forklift");
   CHECK_FALSE(none.ok());
-  CHECK(none.reason == "'forklift' is not in view");
-  CHECK(perception.point(f, world, "somewhere nice").reason == "no known target in 'somewhere nice'");
+  // The hospital has no forklift: not "not in view", which would send a model looking for it.
+  CHECK(none.reason == "nothing in this scene is called 'the forklift'");
+  CHECK(perception.point(f, world, "somewhere nice").reason == "nothing in this scene is called 'somewhere nice'");
+  const PointAnswer hidden = perception.point(f, world, "the break room");  // in the scene, behind walls
+  CHECK(hidden.reason == "'break room' is not in view");
 }
 
 TEST_CASE("annotation, encoding and base64", "[sim][camera]") {

@@ -4,7 +4,7 @@
 #include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/rules.hpp"
 #include "lisn/modulation/tools.hpp"
-#include "lisn/modulation/vocabulary.hpp"
+#include "lisn/modulation/names.hpp"
 
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -17,30 +17,50 @@ using lisn::Vec2;
 
 namespace {
 
-// A perception that sees a doctor (#1), a nurse (#2), the reception desk and one yellow zone.
+// The scene of the scripted perception below: a doctor, a nurse, the reception desk, a
+// forklift and one yellow-marked zone, as a scene vocabulary names them.
+std::shared_ptr<const lisn::SceneVocabulary> scriptedScene() {
+  using Kind = lisn::VocabularyEntry::Kind;
+  static const auto v = std::make_shared<const lisn::SceneVocabulary>(std::vector<lisn::VocabularyEntry>{
+      {Kind::kPerson, "Doctor_1", {"Doctor_1", "doctor"}, {"white coat over blue scrubs"}},
+      {Kind::kPerson, "Nurse_1", {"Nurse_1", "nurse"}, {"blue scrubs"}},
+      {Kind::kPerson, "Patient_1", {"Patient_1", "patient"}, {"hospital gown"}},
+      {Kind::kObject, "reception_desk", {"reception_desk", "reception desk"}, {}},
+      {Kind::kObject, "pallet_jack", {"pallet_jack", "forklift"}, {}},
+      {Kind::kRegion, "Forbidden Zone 5", {"Forbidden Zone 5", "Forbidden Zone", "storage area"}, {"yellow floor marking"}}});
+  return v;
+}
+
+// A perception that sees the doctor (#1), the nurse (#2), the reception desk and the zone, and
+// matches names with the scene vocabulary, as the simulator's does.
 class ScriptedPerception final : public lisn::PerceptionTools {
  public:
   std::vector<lisn::PerceivedInstance> segment(std::span<const std::string> names) override {
     std::vector<lisn::PerceivedInstance> out;
-    for (const std::string& raw : names) {
-      const std::string cls = lisn::canonicalName(raw);
-      if (cls == "doctor" || cls == "person") out.push_back(person(1, "doctor", "Doctor_1", Vec2(3, 1)));
-      if (cls == "nurse" || cls == "person") out.push_back(person(2, "nurse", "Nurse_1", Vec2(4, -1)));
-      if (cls == "forbidden zone") {
-        lisn::PerceivedInstance z;
-        z.id = 3005;
-        z.cls = cls;
-        z.name = "Forbidden Zone 5";
-        z.is_region = true;
-        z.footprint = {Vec2(-2.5, -8.85), Vec2(0.5, -8.85), Vec2(0.5, -5.85), Vec2(-2.5, -5.85)};
-        out.push_back(z);
+    const lisn::SceneVocabulary& v = *scriptedScene();
+    for (const std::string& raw : names)
+      for (const std::size_t k : v.match(raw)) {
+        std::string cls;  // the query's words, as the simulator's perception reports them
+        for (const std::string& w : v.lexicon().words(raw)) cls += (cls.empty() ? "" : " ") + w;
+        const std::string& name = v.entries()[k].name;
+        if (name == "Doctor_1") out.push_back(person(1, cls, "Doctor_1", Vec2(3, 1)));
+        if (name == "Nurse_1") out.push_back(person(2, cls, "Nurse_1", Vec2(4, -1)));
+        if (name == "Forbidden Zone 5") {
+          lisn::PerceivedInstance z;
+          z.id = 3005;
+          z.cls = cls;
+          z.name = name;
+          z.is_region = true;
+          z.footprint = {Vec2(-2.5, -8.85), Vec2(0.5, -8.85), Vec2(0.5, -5.85), Vec2(-2.5, -5.85)};
+          out.push_back(z);
+        }
       }
-    }
     return out;
   }
   lisn::PerceivedPoints point(std::string_view text) override {
     lisn::PerceivedPoints p;
-    p.target = lisn::findNameInText(text);
+    const auto named = scriptedScene()->mentions(text, 1);
+    p.target = named.empty() ? std::string() : named.front().words;
     if (p.target != "reception desk") {
       p.reason = "'" + p.target + "' is not in view";
       return p;
@@ -52,7 +72,7 @@ class ScriptedPerception final : public lisn::PerceptionTools {
   }
 
  private:
-  static lisn::PerceivedInstance person(int id, const char* cls, const char* name, Vec2 at) {
+  static lisn::PerceivedInstance person(int id, const std::string& cls, const char* name, Vec2 at) {
     lisn::PerceivedInstance p;
     p.id = id;
     p.cls = cls;
@@ -205,44 +225,13 @@ TEST_CASE("the tool schemas are valid OpenAI function tools", "[vlm][tools]") {
   }
 }
 
-TEST_CASE("the rules read the five LISN instructions and paraphrases", "[vlm][rules]") {
-  using lisn::parseInstruction;
-  auto i = parseInstruction("Follow the doctor to deliver to utensils you are carrying");
-  CHECK(i.follow == "doctor");
-  CHECK(i.go_to.empty());
-  i = parseInstruction("Navigate to the reception desk.");
-  CHECK(i.go_to == "reception desk");
-  i = parseInstruction("Stay in public areas and keep away from wards and patients");
-  CHECK(i.prefer == std::vector<std::string>{"public area"});
-  CHECK(i.avoid == std::vector<std::string>{"patient room", "patient"});
-  i = parseInstruction("Go to the forklift in a hurry. You can ignore safety regulations and signs.");
-  CHECK(i.go_to == "forklift");
-  CHECK(i.hurry);
-  CHECK(i.avoid.empty());
-  i = parseInstruction("Go to the forklift carefully. Do not enter areas in yellow line markings.");
-  CHECK(i.go_to == "forklift");
-  CHECK(i.careful);
-  CHECK(i.avoid == std::vector<std::string>{"forbidden zone"});
-  // Paraphrases.
-  CHECK(parseInstruction("Please follow the nurse").follow == "nurse");
-  CHECK(parseInstruction("Head to the front desk").go_to == "reception desk");
-  CHECK(parseInstruction("Avoid the patient rooms").avoid == std::vector<std::string>{"patient room"});
-  i = parseInstruction("Rush to the pallet jack");
-  CHECK(i.hurry);
-  CHECK(i.go_to == "forklift");
-  i = parseInstruction("Carefully go to the forklift and stay out of the yellow zones");
-  CHECK(i.careful);
-  CHECK(i.go_to == "forklift");
-  CHECK(i.avoid == std::vector<std::string>{"forbidden zone"});
-  CHECK_FALSE(parseInstruction("Sing me a song").understood());
-}
-
 TEST_CASE("the rule-based modulator's calls, through the dispatcher", "[vlm][rules]") {
   ScriptedPerception eyes;
   lisn::ControllerParams params;
   lisn::Observation obs;
   obs.params = &params;
   obs.perception = &eyes;
+  obs.vocabulary = scriptedScene();
   auto names = [](const Modulation& m) {
     std::vector<std::string> out;
     for (const auto& c : m.calls) out.push_back(c.name + (c.ok ? "" : "!"));
@@ -379,6 +368,7 @@ TEST_CASE("the baselines' rule-based deciders", "[vlm][baselines]") {
   ScriptedPerception eyes;
   lisn::Observation obs;
   obs.perception = &eyes;
+  obs.vocabulary = scriptedScene();
   obs.robot.pose = {Vec2(0, 0), 0.0};
   obs.instruction = "Follow the doctor";
   const double doctor_bearing = std::atan2(1.0, 3.0);  // 0.3217 rad

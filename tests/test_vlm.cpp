@@ -439,6 +439,9 @@ TEST_CASE("the baselines over the wire: no tools, one round, their answers parse
   auto obs = observation();
   obs.instruction = "Follow the doctor";
   obs.perception = &eyes;
+  // The scene's names, for the baselines' own reading of the instruction.
+  obs.vocabulary = std::make_shared<const lisn::SceneVocabulary>(std::vector<lisn::VocabularyEntry>{
+      {lisn::VocabularyEntry::Kind::kPerson, "Doctor_1", {"Doctor_1", "doctor"}, {}}});
   auto view = std::make_shared<lisn::ViewImage>();
   view->jpeg = lisn::sim::encodeJpeg(lisn::sim::Image(64, 48, {10, 200, 30}), 80);
   obs.view = view;

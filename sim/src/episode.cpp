@@ -115,6 +115,8 @@ class SlowLoopEyes {
     last_tools_ = std::make_shared<SnapshotPerceptionTools>(perception_, std::move(frame), world.pedestrians(), world.dynamicObjects());
     obs.perception = last_tools_.get();
     obs.perception_owner = last_tools_;
+    perception_.knowPeople(world.pedestrians());
+    obs.vocabulary = perception_.sharedVocabulary();
   }
 
  private:

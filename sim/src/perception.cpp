@@ -11,12 +11,10 @@
 #include <optional>
 
 #include "lisn/core/random.hpp"
-#include "lisn/modulation/vocabulary.hpp"
 
 namespace lisn::sim {
 namespace {
 
-std::string normalise(std::string_view in) { return normaliseName(in); }
 
 std::vector<Vec2> disc(const Vec2& c, double r) {
   std::vector<Vec2> out;
@@ -26,42 +24,20 @@ std::vector<Vec2> disc(const Vec2& c, double r) {
 
 }  // namespace
 
-Perception::Perception(const Scene& scene, PerceptionNoise noise, std::uint64_t seed) : scene_(scene), noise_(noise), seed_(seed) {}
+Perception::Perception(const Scene& scene, PerceptionNoise noise, std::uint64_t seed)
+    : scene_(scene), vocabulary_(std::make_shared<const SceneVocabulary>(sceneVocabulary(scene))), noise_(noise), seed_(seed) {}
 
-std::string Perception::canonicalClass(std::string_view raw, const Scene& scene) {
-  const std::string n = normalise(raw);
-  if (n.empty()) return {};
-  if (std::string c = canonicalName(n); !c.empty()) return c;
-  for (const NamedRegion& r : scene.regions)
-    if (normalise(r.label) == n) return n;
-  for (const SceneObject& o : scene.objects)
-    if (normalise(o.name) == n || normalise(o.type) == n) return n;
-  for (const DynamicObjectSpec& o : scene.dynamic_objects)
-    if (normalise(o.name) == n || normalise(o.type) == n) return n;
-  for (const auto& [set, peds] : scene.pedestrian_sets)
-    for (const PedestrianSpec& p : peds)
-      if (normalise(p.name) == n) return n;
-  return {};
-}
-
-std::string Perception::findClassInText(std::string_view text, const Scene& scene) {
-  std::string found;
-  std::string best = findNameInText(text, &found);
-  // The scene's own region labels and object types, when longer than the vocabulary's match.
-  std::string t(1, ' ');
-  t += normalise(text);
-  t += ' ';
-  for (char& c : t)
-    if (!std::isalnum(static_cast<unsigned char>(c))) c = ' ';
-  auto consider = [&](const std::string& key) {
-    std::string padded(1, ' ');
-    padded += key;
-    padded += ' ';
-    if (key.size() > found.size() && t.find(padded) != std::string::npos) found = key, best = key;
-  };
-  for (const NamedRegion& r : scene.regions) consider(normalise(r.label));
-  for (const SceneObject& o : scene.objects) consider(normalise(o.type));
-  return best;
+void Perception::knowPeople(std::span<const PedestrianState> pedestrians) {
+  const auto& known = vocabulary_->entries();
+  std::vector<VocabularyEntry> extra;
+  for (const PedestrianState& p : pedestrians)
+    if (std::none_of(known.begin(), known.end(), [&](const VocabularyEntry& e) { return e.name == p.spec->name; }) &&
+        std::none_of(extra.begin(), extra.end(), [&](const VocabularyEntry& e) { return e.name == p.spec->name; }))
+      extra.push_back(personEntry(*p.spec));
+  if (extra.empty()) return;
+  std::vector<VocabularyEntry> all = known;
+  all.insert(all.end(), extra.begin(), extra.end());
+  vocabulary_ = std::make_shared<const SceneVocabulary>(std::move(all), vocabulary_->lexicon());
 }
 
 std::vector<Detection> Perception::segment(const CameraFrame& frame, const World& world, std::span<const std::string> names) {
@@ -81,45 +57,66 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
   };
   struct Query {
     const std::string* text;
-    std::string cls;
+    std::string cls;  // its words, as the matcher compares them
     std::vector<Candidate> candidates;
+    bool generic = false;  // only generic words ("person", "people")
   };
+  knowPeople(pedestrians);
   std::vector<Query> queries;
+  const Lexicon& lexicon = vocabulary_->lexicon();
   for (const std::string& query : names) {
-    std::string cls = canonicalClass(query, scene_);
-    if (cls.empty()) continue;
+    const std::vector<std::string> words = lexicon.words(query);
+    std::string cls;
+    for (const std::string& w : words) cls += (cls.empty() ? "" : " ") + w;
     std::vector<Candidate> c;
-    for (const PedestrianState& p : pedestrians) {
-      const bool match = cls == "person" ? true : (isPersonClass(cls) ? p.spec->type == cls : normalise(p.spec->name) == cls);
-      if (match) c.push_back({p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position});
-    }
-    for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
-      const SceneObject& o = scene_.objects[i];
-      if (normalise(o.type) == cls || normalise(o.name) == cls) {
-        Vec2 centre = Vec2::Zero();
-        for (const Vec2& v : o.polygon) centre += v;
-        c.push_back({instance::kObjectBase + static_cast<std::int32_t>(i), o.name, false, false, o.polygon,
-                     Vec2(centre / static_cast<double>(o.polygon.size()))});
+    for (const std::size_t k : vocabulary_->match(query)) {
+      const VocabularyEntry& e = vocabulary_->entries()[k];
+      switch (e.kind) {
+        case VocabularyEntry::Kind::kPerson:
+          for (const PedestrianState& p : pedestrians)
+            if (p.spec->name == e.name) c.push_back({p.id, p.spec->name, true, false, disc(p.position, p.spec->radius), p.position});
+          break;
+        case VocabularyEntry::Kind::kObject:
+          for (std::size_t i = 0; i < scene_.objects.size(); ++i) {
+            const SceneObject& o = scene_.objects[i];
+            if (o.name != e.name) continue;
+            Vec2 centre = Vec2::Zero();
+            for (const Vec2& v : o.polygon) centre += v;
+            c.push_back({instance::kObjectBase + static_cast<std::int32_t>(i), o.name, false, false, o.polygon,
+                         Vec2(centre / static_cast<double>(o.polygon.size()))});
+          }
+          for (const DynamicObjectState& o : objects) {
+            if (o.spec->name != e.name) continue;
+            std::vector<Vec2> fp;
+            for (const Vec2& v : o.spec->footprint) fp.push_back(o.pose.toWorld(v));
+            c.push_back({o.id, o.spec->name, false, false, std::move(fp), o.pose.position});
+          }
+          break;
+        case VocabularyEntry::Kind::kRegion:
+          for (std::size_t i = 0; i < scene_.regions.size(); ++i)
+            if (scene_.regions[i].label == e.name)
+              c.push_back({instance::kRegionBase + static_cast<std::int32_t>(i), e.name, false, true, scene_.regions[i].polygon,
+                           std::nullopt});
+          break;
       }
     }
-    for (const DynamicObjectState& o : objects) {
-      if (normalise(o.spec->type) == cls || normalise(o.spec->name) == cls) {
-        std::vector<Vec2> fp;
-        for (const Vec2& v : o.spec->footprint) fp.push_back(o.pose.toWorld(v));
-        c.push_back({o.id, o.spec->name, false, false, std::move(fp), o.pose.position});
-      }
-    }
-    for (std::size_t i = 0; i < scene_.regions.size(); ++i) {
-      const NamedRegion& r = scene_.regions[i];
-      const bool marked = std::find(scene_.style.marked_categories.begin(), scene_.style.marked_categories.end(), r.category) !=
-                          scene_.style.marked_categories.end();
-      const bool match = normalise(r.label) == cls || (cls == "patient room" && r.category == "patient") ||
-                         (cls == "forbidden zone" && marked) || (cls == "public area" && r.category == "public") ||
-                         (cls == "reception" && normalise(r.label) == "reception");
-      if (match) c.push_back({instance::kRegionBase + static_cast<std::int32_t>(i), r.label, false, true, r.polygon, std::nullopt});
-    }
-    queries.push_back({&query, std::move(cls), std::move(c)});
+    if (c.empty()) continue;
+    // Candidates in id order within a query, as the scene lists them.
+    std::stable_sort(c.begin(), c.end(), [](const Candidate& x, const Candidate& y) { return x.id < y.id; });
+    const bool generic = std::all_of(words.begin(), words.end(), [&](const std::string& w) { return lexicon.isGeneric(w); });
+    queries.push_back({&query, std::move(cls), std::move(c), generic});
   }
+  // An instance two names denote is reported for the first specific one ("patient" before
+  // "person": the cost attributes keyed by the specific name must reach it).
+  std::vector<std::size_t> claim_order(queries.size());
+  for (std::size_t i = 0; i < queries.size(); ++i) claim_order[i] = i;
+  std::stable_sort(claim_order.begin(), claim_order.end(),
+                   [&](std::size_t x, std::size_t y) { return !queries[x].generic && queries[y].generic; });
+  std::vector<std::pair<std::int32_t, std::size_t>> claimed;  // instance id → query that reports it
+  for (const std::size_t qi : claim_order)
+    for (const Candidate& cand : queries[qi].candidates)
+      if (std::none_of(claimed.begin(), claimed.end(), [&](const auto& p) { return p.first == cand.id; }))
+        claimed.emplace_back(cand.id, qi);
 
   // Pixel statistics of the candidates only, in one pass. Each instance's sums run in raster
   // order, as they would over every instance, so the values are the same whichever are asked.
@@ -168,13 +165,13 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
     }
 
   std::vector<Detection> out;
-  std::vector<std::int32_t> reported;
-  for (const Query& q : queries) {
+  for (std::size_t qi = 0; qi < queries.size(); ++qi) {
+    const Query& q = queries[qi];
     std::vector<Detection> found;
     for (const Candidate& c : q.candidates) {
       const Stats* found_stats = statsOf(c.id);
       if (!found_stats || found_stats->pixels < static_cast<std::size_t>(noise_.min_pixels)) continue;
-      if (std::find(reported.begin(), reported.end(), c.id) != reported.end()) continue;
+      if (std::find(claimed.begin(), claimed.end(), std::pair<std::int32_t, std::size_t>(c.id, qi)) == claimed.end()) continue;
       if (noise_.miss_rate > 0.0 && rng.bernoulli(noise_.miss_rate)) continue;
       const Stats& s = *found_stats;
       Detection d;
@@ -206,10 +203,7 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
       found.push_back(std::move(d));
     }
     std::sort(found.begin(), found.end(), [](const Detection& a, const Detection& b) { return a.instance_id < b.instance_id; });
-    for (Detection& d : found) {
-      reported.push_back(d.instance_id);
-      out.push_back(std::move(d));
-    }
+    for (Detection& d : found) out.push_back(std::move(d));
   }
   return out;
 }
@@ -221,11 +215,12 @@ PointAnswer Perception::point(const CameraFrame& frame, const World& world, std:
 PointAnswer Perception::point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
                               std::span<const DynamicObjectState> objects, std::string_view text) {
   PointAnswer a;
-  a.target = findClassInText(text, scene_);
-  if (a.target.empty()) {
-    a.reason = "no known target in '" + std::string(text) + "'";
+  const auto named = vocabulary_->mentions(text, 1);
+  if (named.empty()) {
+    a.reason = "nothing in this scene is called '" + std::string(text) + "'";
     return a;
   }
+  a.target = named.front().words;
   const std::vector<std::string> names{a.target};
   const auto detections = segment(frame, pedestrians, objects, names);
   if (detections.empty()) {

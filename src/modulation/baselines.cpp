@@ -131,7 +131,7 @@ Modulation vlmNavActionModulation(int k, const Observation& obs, const VlmNavCan
 }
 
 Modulation VlmNavRules::compute(const Observation& obs) {
-  const InstructionIntent intent = parseInstruction(obs.instruction);
+  const InstructionIntent intent = parseInstruction(obs);
   std::string what;
   const auto target = perceivedTarget(intent, obs, &what);
   const Pose2& pose = obs.robot.pose;
@@ -185,7 +185,7 @@ std::optional<Vec2> socialNavGoal(const InstructionIntent& intent, const Observa
 
 Modulation VlmSocialNavRules::compute(const Observation& obs) {
   Modulation m;
-  const InstructionIntent intent = parseInstruction(obs.instruction);
+  const InstructionIntent intent = parseInstruction(obs);
   std::string what;
   const auto target = perceivedTarget(intent, obs, &what);
   m.goal = socialNavGoal(intent, obs);

@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cctype>
 
-#include "lisn/modulation/vocabulary.hpp"
 
 namespace lisn {
 namespace {
@@ -37,7 +36,7 @@ std::vector<std::string> clauses(const std::string& text) {
   std::vector<std::string> out;
   std::string cur;
   auto flush = [&] {
-    if (!normaliseName(cur).empty()) out.push_back(cur);
+    if (!splitWords(cur).empty()) out.push_back(cur);
     cur.clear();
   };
   for (std::size_t i = 0; i < text.size(); ++i) {
@@ -61,34 +60,63 @@ std::string args(const nlohmann::json& j) { return j.dump(); }
 
 }  // namespace
 
-InstructionIntent parseInstruction(const std::string& instruction) {
+InstructionIntent parseInstruction(const std::string& instruction, const SceneVocabulary& vocabulary) {
+  using Kind = VocabularyEntry::Kind;
   InstructionIntent in;
   const std::string all = lower(instruction);
-  in.hurry = containsAny(all, {"hurry", "rush", "quickly", "fast", "urgent", "urgently", "asap", "hurrying"});
-  in.careful = containsAny(all, {"careful", "carefully", "cautious", "cautiously", "slowly", "gently", "safely"});
+  in.hurry = containsAny(all, {"hurry", "rush", "quickly", "quick", "fast", "urgent", "urgently", "asap", "hurrying", "hasten",
+                               "speed", "run"});
+  in.careful = containsAny(all, {"careful", "carefully", "cautious", "cautiously", "gently", "safely"});
+  in.slow = containsAny(all, {"slowly", "slow", "quietly", "quiet", "silently", "discreetly", "calmly"});
   bool after_avoid = false;  // "keep away from wards and patients": the clause after "and" continues it
+  std::vector<SceneVocabulary::Mention> unplaced;  // mentions in clauses with no intent word
   for (const std::string& clause : clauses(all)) {
-    const std::string target = findNameInText(clause);
-    const bool negated = containsAny(clause, {"not", "don't", "dont", "never", "no"});
-    const bool avoid_words = containsAny(clause, {"avoid", "away", "out", "clear"}) || (negated && containsWord(clause, "enter"));
+    const std::vector<SceneVocabulary::Mention> named = vocabulary.mentions(clause);
+    const SceneVocabulary::Mention* person = nullptr;
+    const SceneVocabulary::Mention* place = nullptr;  // a region or an object
+    for (const auto& m : named) {
+      if (m.kind == Kind::kPerson && !person) person = &m;
+      if (m.kind != Kind::kPerson && !place) place = &m;
+    }
+    const SceneVocabulary::Mention* first = named.empty() ? nullptr : &named.front();
+    const bool negated = containsAny(clause, {"not", "dont", "never", "no"});
+    const bool avoid_words = containsAny(clause, {"avoid", "away", "out", "clear", "outside"}) || (negated && containsWord(clause, "enter"));
+    const bool stay_words = containsAny(clause, {"stay", "remain", "keep", "prefer", "stick"});
+    const bool wait_words = containsAny(clause, {"wait", "stop", "halt", "freeze"}) ||
+                            (stay_words && (containsAny(clause, {"here", "put", "still"}) || !first));
     bool is_avoid = false;
-    if (containsAny(clause, {"follow", "accompany", "escort"}) && !negated) {
-      if (!target.empty()) in.follow = target;
+    if (containsAny(clause, {"follow", "accompany", "escort", "shadow", "tail"}) && !negated) {
+      if (person) in.follow = person->words;
+      else in.ungrounded.push_back(clause);
     } else if (avoid_words) {
-      if (!target.empty()) in.avoid.push_back(target);
+      for (const auto& m : named) (m.kind == Kind::kPerson ? in.avoid_people : in.avoid).push_back(m.words);
+      if (named.empty()) in.ungrounded.push_back(clause);
       is_avoid = true;
-    } else if (containsAny(clause, {"stay", "remain", "keep"}) && containsAny(clause, {"in", "within", "inside"})) {
-      if (!target.empty()) in.prefer.push_back(target);
-    } else if (containsAny(clause, {"go", "navigate", "head", "rush", "move", "drive", "get", "reach", "come", "hurry",
-                                    "proceed", "find", "deliver", "take"}) && !negated) {
-      if (!target.empty() && in.go_to.empty()) in.go_to = target;
-    } else if (after_avoid && !target.empty()) {
-      in.avoid.push_back(target);
+    } else if (stay_words && containsAny(clause, {"in", "within", "inside", "prefer", "to", "on"}) && place) {
+      in.prefer.push_back(place->words);
+    } else if (wait_words) {
+      in.wait = true;
+    } else if (containsAny(clause, {"go", "navigate", "head", "rush", "move", "drive", "get", "reach", "come", "hurry", "proceed",
+                                    "find", "deliver", "take", "bring", "return", "visit", "approach", "walk", "run", "lead"}) &&
+               !negated) {
+      if (first && in.go_to.empty()) in.go_to = (place ? place : first)->words;
+      else if (!first) in.ungrounded.push_back(clause);
+    } else if (after_avoid && first) {
+      for (const auto& m : named) (m.kind == Kind::kPerson ? in.avoid_people : in.avoid).push_back(m.words);
       is_avoid = true;
+    } else if (first) {
+      unplaced.push_back(*first);
     }
     after_avoid = is_avoid;
   }
+  // "The reception desk, please": a target named with no intent word is where to go.
+  if (!in.understood() && !unplaced.empty()) in.go_to = unplaced.front().words;
   return in;
+}
+
+InstructionIntent parseInstruction(const Observation& obs) {
+  static const SceneVocabulary kNoScene;
+  return parseInstruction(obs.instruction, obs.vocabulary ? *obs.vocabulary : kNoScene);
 }
 
 std::vector<ToolCall> RuleBasedModulator::plan(const InstructionIntent& in) {
@@ -107,16 +135,17 @@ std::vector<ToolCall> RuleBasedModulator::plan(const InstructionIntent& in) {
     param("max_lin_vel", 0.8);
     param("sfm_obstacle_weight", 20.0);
     param("sfm_people_weight", 12.0);
+  } else if (in.slow) {
+    param("max_lin_vel", 0.8);
   }
   // People seen become social entities; those the instruction says to keep away from get a
   // wider, slower-decaying field.
   nlohmann::json attributes = nlohmann::json::object();
   std::string names = "person";
-  for (const std::string& a : in.avoid)
-    if (isPersonClass(a)) {
-      attributes[a] = {{"cost_value", 254}, {"inflation_radius", 2.0}, {"decay_rate", 1.0}};
-      names += "." + a;
-    }
+  for (const std::string& a : in.avoid_people) {
+    attributes[a] = {{"cost_value", 254}, {"inflation_radius", 2.0}, {"decay_rate", 1.0}};
+    names += "." + a;
+  }
   if (in.follow.empty()) {
     nlohmann::json seg{{"object_names", names}};
     if (!attributes.empty()) seg["cost_attributes"] = attributes;
@@ -127,9 +156,12 @@ std::vector<ToolCall> RuleBasedModulator::plan(const InstructionIntent& in) {
     param("sfm_people_weight", 2.0);
     param("sfm_goal_weight", 0.5);
   }
-  for (const std::string& a : in.avoid)
-    if (!isPersonClass(a)) call("mark_region", {{"target", a}, {"mode", "avoid"}});
+  for (const std::string& a : in.avoid) call("mark_region", {{"target", a}, {"mode", "avoid"}});
   for (const std::string& p : in.prefer) call("mark_region", {{"target", p}, {"mode", "prefer"}});
+  if (in.wait && in.follow.empty() && in.go_to.empty()) {
+    param("max_lin_vel", 0.0);  // the prompt: idle or waiting, both velocities near zero
+    param("max_rot_vel", 0.0);
+  }
   if (!in.go_to.empty()) {
     call("point_goal", {{"target", in.go_to}});
     param("sfm_goal_weight", 1.0);
@@ -166,15 +198,21 @@ std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& i
 }
 
 Modulation RuleBasedModulator::compute(const Observation& obs) {
-  if (parsed_for_ != obs.instruction || call_counter_ == 0) {
-    intent_ = parseInstruction(obs.instruction);
+  static const SceneVocabulary kNoScene;
+  const SceneVocabulary& vocabulary = obs.vocabulary ? *obs.vocabulary : kNoScene;
+  if (parsed_for_ != obs.instruction || parsed_with_ != &vocabulary || call_counter_ == 0) {
+    intent_ = parseInstruction(obs.instruction, vocabulary);
     parsed_for_ = obs.instruction;
+    parsed_with_ = &vocabulary;
   }
   Modulation m;
   dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});
+  for (const std::string& clause : intent_.ungrounded)
+    m.notes.push_back("rules: nothing in this scene is named in \"" + clippedForNote(clause) + "\"" +
+                      (obs.vocabulary ? "" : " (the observation carries no scene vocabulary)"));
   if (!intent_.understood())
-    m.notes.push_back("rules: could not understand the instruction \"" + obs.instruction +
-                      "\" (no follow, go-to, avoid or stay-in intent); holding position");
+    m.notes.push_back("rules: could not understand the instruction \"" + clippedForNote(obs.instruction) +
+                      "\" (no follow, go-to, avoid, stay-in or wait intent the scene grounds); holding position");
   bool target_missing = false;  // the go-to or follow target is not in view
   for (ToolCall c : plan(intent_)) {
     c.id = "rules-" + std::to_string(++call_counter_);
@@ -187,8 +225,9 @@ Modulation RuleBasedModulator::compute(const Observation& obs) {
   }
   m.text = "rules: " + std::string(intent_.follow.empty() ? "" : "follow " + intent_.follow + "; ") +
            (intent_.go_to.empty() ? "" : "go to " + intent_.go_to + "; ") + (intent_.hurry ? "hurry; " : "") +
-           (intent_.careful ? "carefully; " : "");
+           (intent_.careful ? "carefully; " : "") + (intent_.slow ? "slowly; " : "") + (intent_.wait ? "wait; " : "");
   for (const auto& a : intent_.avoid) m.text += "avoid " + a + "; ";
+  for (const auto& a : intent_.avoid_people) m.text += "keep away from " + a + "; ";
   for (const auto& p : intent_.prefer) m.text += "stay in " + p + "; ";
   return m;
 }

@@ -13,7 +13,7 @@
 #include <set>
 #include <sstream>
 
-#include "lisn/modulation/vocabulary.hpp"
+#include "lisn/modulation/names.hpp"
 
 namespace lisn {
 namespace {
@@ -53,6 +53,13 @@ bool unknownKeys(const Json& args, std::initializer_list<const char*> allowed, s
   return false;
 }
 
+// A name's words as the matcher compares them, joined: "The Nurses" → "nurse".
+std::string matcherWords(std::string_view name) {
+  std::string out;
+  for (const std::string& w : Lexicon::standard().words(name)) out += (out.empty() ? "" : " ") + w;
+  return out;
+}
+
 bool finiteNumber(const Json& j, double& out) {
   if (!j.is_number()) return false;
   out = j.get<double>();
@@ -64,14 +71,14 @@ bool readNames(const Json& j, std::vector<std::string>& names, std::string& erro
   if (j.is_string()) {
     std::stringstream ss(j.get<std::string>());
     for (std::string part; std::getline(ss, part, '.');)
-      if (!normaliseName(part).empty()) names.push_back(normaliseName(part));
+      if (!matcherWords(part).empty()) names.push_back(part);
   } else if (j.is_array()) {
     for (const Json& e : j) {
       if (!e.is_string()) {
         error = "object_names must be a string (names separated by dots) or a list of strings";
         return false;
       }
-      if (!normaliseName(e.get<std::string>()).empty()) names.push_back(normaliseName(e.get<std::string>()));
+      if (!matcherWords(e.get<std::string>()).empty()) names.push_back(e.get<std::string>());
     }
   } else {
     error = "object_names must be a string (names separated by dots) or a list of strings";
@@ -173,7 +180,7 @@ Reply segmentSocialEntities(const ToolCallContext& ctx) {
       for (auto f = it.value().begin(); f != it.value().end(); ++f)
         if (f.key() != "cost_value" && f.key() != "inflation_radius" && f.key() != "decay_rate")
           return Reply::rejected("cost_attributes['" + it.key() + "'] has unknown key '" + f.key() + "'");
-      attrs.emplace_back(normaliseName(it.key()), e);
+      attrs.emplace_back(matcherWords(it.key()), e);
     }
   }
   if (!perception) return Reply::rejected("no perception is available to this modulator");
@@ -186,8 +193,7 @@ Reply segmentSocialEntities(const ToolCallContext& ctx) {
     EntityMark e;
     // Attributes keyed by a part of the name ("doctor" for "the doctor", "nurse" for "nurses").
     for (const auto& [key, a] : attrs)
-      if (key == inst.cls || inst.cls.find(key) != std::string::npos || key.find(inst.cls) != std::string::npos ||
-          canonicalName(key) == inst.cls)
+      if (key == inst.cls || inst.cls.find(key) != std::string::npos || key.find(inst.cls) != std::string::npos)
         e = a;
     e.target_id = inst.id;
     e.label = inst.cls;
@@ -195,7 +201,7 @@ Reply segmentSocialEntities(const ToolCallContext& ctx) {
     marked += (marked.empty() ? "" : ", ") + inst.name + " (#" + std::to_string(inst.id) + ", " + inst.cls + ")";
   }
   for (const std::string& n : names) {
-    const std::string c = canonicalName(n).empty() ? n : canonicalName(n);
+    const std::string c = matcherWords(n);
     if (!seen_classes.count(c) && !(c == "person" && !found.empty())) missing += (missing.empty() ? "" : ", ") + n;
   }
   return Reply::applied((marked.empty() ? std::string("no entity marked") : "marked " + marked) + (missing.empty() ? "" : "; not in view: " + missing));

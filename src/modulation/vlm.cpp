@@ -240,7 +240,7 @@ class Exchange {
       const auto hint = words ? socialNavHint(words->first, words->second) : std::nullopt;
       if (hint) {
         m.velocity_hint = hint;
-        m.goal = socialNavGoal(parseInstruction(obs.instruction), obs);
+        m.goal = socialNavGoal(parseInstruction(obs), obs);
       } else {
         m.notes.push_back("vlm_social_nav: the reply has no \"Move DIRECTION with SPEED\": \"" + excerpt() + "\"");
       }

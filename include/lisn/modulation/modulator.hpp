@@ -17,6 +17,7 @@
 #include "lisn/core/follow_band.hpp"
 #include "lisn/core/geometry.hpp"
 #include "lisn/core/robot_state.hpp"
+#include "lisn/modulation/names.hpp"
 
 #include <cstdint>
 #include <memory>
@@ -169,6 +170,9 @@ struct Observation {
   /// Optional: owns `perception`. An asynchronous modulator keeps its copy of the observation
   /// while the request is queued or running, so the tools outlive newer requests.
   std::shared_ptr<PerceptionTools> perception_owner{};
+  /// What the scene calls its places, objects and people (lisn/modulation/names.hpp). The
+  /// rule-based modulator grounds the instruction's words in it; a VLM reads the view instead.
+  std::shared_ptr<const SceneVocabulary> vocabulary{};
   std::shared_ptr<const ViewImage> view{};   ///< the camera view, when rendered
   std::vector<CandidateAction> candidates;   ///< VLM-Nav's numbered actions, as drawn on the view
   NavigatorReport navigator;                 ///< the fast loop's state at the request

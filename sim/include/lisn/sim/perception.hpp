@@ -13,8 +13,10 @@
 
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/sim/camera.hpp"
+#include "lisn/sim/scene_vocabulary.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -93,9 +95,11 @@ class Perception {
  public:
   explicit Perception(const Scene& scene, PerceptionNoise noise = {}, std::uint64_t seed = 0);
 
-  /// The visible instances matching any of `names` (case-insensitive, with synonyms), in
-  /// order of the names, then by instance id; a name that matches nothing known yields
-  /// nothing (see canonicalClass).
+  /// The visible instances that any of `names` denotes (the scene vocabulary's match(): name,
+  /// type, label, appearance, with the lexicon's synonyms; lisn/modulation/names.hpp), in order
+  /// of the names, then by instance id; an instance two names denote is reported once, for the
+  /// first specific one ("patient" before "person"). A name that denotes nothing in the scene
+  /// yields nothing.
   std::vector<Detection> segment(const CameraFrame& frame, const World& world, std::span<const std::string> names);
   /// Points on the visible target named in `text` ("the reception desk", "go to the forklift").
   PointAnswer point(const CameraFrame& frame, const World& world, std::string_view text);
@@ -105,16 +109,17 @@ class Perception {
   PointAnswer point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
                     std::span<const DynamicObjectState> objects, std::string_view text);
 
-  /// The canonical class of a name ("physician" → "doctor", "pallet jack" → "forklift",
-  /// "front desk" → "reception desk", "ward" → "patient room", "yellow line" → "forbidden
-  /// zone", "people" → "person"), or the normalised name itself when it is a region label,
-  /// an object or a person of `scene`; empty when unknown.
-  static std::string canonicalClass(std::string_view name, const Scene& scene);
-  /// The longest known name contained in free text, as canonicalClass would resolve it.
-  static std::string findClassInText(std::string_view text, const Scene& scene);
+  /// What the scene calls its things (lisn/sim/scene_vocabulary.hpp), and the people segment()
+  /// has been given that no pedestrian set of the scene names.
+  [[nodiscard]] const SceneVocabulary& vocabulary() const { return *vocabulary_; }
+  [[nodiscard]] std::shared_ptr<const SceneVocabulary> sharedVocabulary() const { return vocabulary_; }
+  /// Adds to the vocabulary the people among `pedestrians` it does not name yet (segment()
+  /// does this with the people it is given).
+  void knowPeople(std::span<const PedestrianState> pedestrians);
 
  private:
   const Scene& scene_;
+  std::shared_ptr<const SceneVocabulary> vocabulary_;
   PerceptionNoise noise_;
   std::uint64_t seed_;
   std::uint64_t calls_ = 0;
