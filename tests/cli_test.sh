@@ -62,6 +62,17 @@ sed -e 's/"title": "[^"]*"/"title": "Odd"/' "$(dirname "$0")/../tasks/reception_
 check "summary.csv quotes a name with a comma" grep -q '^"a,b<c",modulator,1,' "$tmp/oddout/summary.csv"
 check "the SVG escapes a name with a <" grep -q 'a,b&lt;c scenario 1' "$tmp/oddout/plots/a,b<c_modulator_s1_r0.svg"
 
+# An instruction whose target the scene does not name: never silent (issue 17). A warning
+# under the table, "understood": false with the reason in results.json, a count in summary.csv.
+sed -e 's/"instruction": "[^"]*"/"instruction": "Go to the pharmacy."/' "$(dirname "$0")/../tasks/reception_desk.json" |
+  sed -e 's#"scenes/#"'"$(cd "$(dirname "$0")/../tasks" && pwd)"'/scenes/#' > "$tmp/pharmacy.json"
+"$bench" --task "$tmp/pharmacy.json" --scenario 1 --repeats 2 --max-time 12 --jobs 1 --out "$tmp/pharm" >"$tmp/pharm.out" 2>&1
+check "not understood: a warning with the reason" grep -q 'warning: modulator did not understand the instruction in 2 of 2 episodes: nothing in this scene is named in "go to the pharmacy' "$tmp/pharm.out"
+check "not understood: in results.json" grep -q '"understood": false' "$tmp/pharm/results.json"
+check "not understood: counted in summary.csv" bash -c "tail -1 '$tmp/pharm/summary.csv' | grep -q ',2\$'"
+check "understood: true for a grounded instruction" grep -q '"understood": true' "$tmp/j1/results.json"
+check "--task extra runs the extra tasks only" bash -c "'$bench' --task extra --check | grep -q 'break_room scenario 1' && ! '$bench' --task extra --check | grep -q follow_doctor"
+
 # Ctrl-C, and SIGTERM (what a scheduler sends at a job's time limit): stops starting
 # episodes, reports and writes what finished, exits 3.
 interrupted_run() {  # interrupted_run SIGNAL

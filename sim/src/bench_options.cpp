@@ -56,7 +56,11 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
     if (a == "--task") {
       const std::string v = value();
       if (v == "all") o.tasks.assign(std::begin(kLisnTasks), std::end(kLisnTasks));
-      else o.tasks.push_back(v);
+      else if (v == "extra") {
+        const std::vector<std::string> extra = extraTaskNames();
+        if (extra.empty()) throw UsageError("--task extra: no extra tasks in " + (defaultTasksDir() / "extra").string());
+        o.tasks.insert(o.tasks.end(), extra.begin(), extra.end());
+      } else o.tasks.push_back(v);
     } else if (a == "--method") {
       const std::string v = value();
       if (v == "all") o.methods = methods.names();
@@ -143,13 +147,15 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
 const char* const kBenchHelp = R"(lisn_bench — run LISN-Bench on the deterministic simulator
 
 usage:
-  lisn_bench --task <name|path.json|all> [options]
+  lisn_bench --task <name|path.json|all|extra> [options]
   lisn_bench --list
   lisn_bench merge DIR... --out DIR
 
 options:
   --task T          a task name (follow_doctor, reception_desk, public_area, forklift_hurry,
-                    forklift_careful), a task file, or all              e.g. --task follow_doctor
+                    forklift_careful, or an extra one), a task file, all (the paper's five)
+                    or extra (tasks/extra/: tasks of our own in the same scenes)
+                                                                        e.g. --task follow_doctor
   --method M        modulator | vlm_nav | vlm_social_nav | sfm | all (default modulator), or a
                     method the program registered (every registered one with all)
                                                                         e.g. --method all

@@ -64,6 +64,12 @@ Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& 
   e["avg_speed_mps"] = m.avg_speed;
   e["sim_time_s"] = r.sim_time_s;
   e["modulations"] = r.modulations.size();
+  // Whether the modulator grounded the instruction: false with its reason when it said it
+  // could not; null without a slow loop.
+  const auto not_understood = std::find_if(r.modulations.begin(), r.modulations.end(),
+                                           [](const ModulationEvent& ev) { return ev.not_understood.has_value(); });
+  e["understood"] = r.modulations.empty() ? Json() : Json(not_understood == r.modulations.end());
+  e["not_understood"] = not_understood == r.modulations.end() ? Json() : Json(*not_understood->not_understood);
   return e;
 }
 
@@ -96,6 +102,10 @@ std::vector<Summary> summarise(const Json& episodes) {
     std::size_t ok = 0, hit = 0;
     std::vector<std::optional<double>> sm, su, re, tg, pl, mp;
     for (const Json* e : rows) {
+      // Results written before the field existed have no "understood": not counted.
+      if (e->contains("understood") && (*e)["understood"].is_boolean() && !(*e)["understood"].get<bool>()) {
+        if (s.not_understood++ == 0 && (*e)["not_understood"].is_string()) s.not_understood_reason = (*e)["not_understood"];
+      }
       ok += (*e)["success"].get<bool>();
       hit += (*e)["collisions"].get<int>() > 0;
       auto opt = [&](const char* k) { return (*e)[k].is_null() ? std::optional<double>() : std::optional<double>((*e)[k].get<double>()); };
@@ -127,15 +137,23 @@ Json summaryJson(const std::vector<Summary>& rows) {
                    {"collision_rate", s.collision.rate}, {"collision_ci95", {s.collision.ci_low, s.collision.ci_high}},
                    {"path_smoothness", meanJson(s.smoothness)}, {"subject_score", meanJson(s.subject)},
                    {"region_score", meanJson(s.region)}, {"time_to_goal_s", meanJson(s.time_to_goal)},
-                   {"path_length_m", meanJson(s.path_length)}, {"min_person_distance_m", meanJson(s.min_person)}});
+                   {"path_length_m", meanJson(s.path_length)}, {"min_person_distance_m", meanJson(s.min_person)},
+                   {"not_understood", s.not_understood}});
   }
   return out;
 }
 
 void printTable(const std::vector<Summary>& rows, const std::map<std::string, std::string>& titles) {
   std::string task;
+  auto warnings = [&](const std::string& of) {
+    for (const Summary& s : rows)
+      if (s.task == of && s.not_understood > 0)
+        std::printf("  warning: %s did not understand the instruction in %zu of %zu episodes: %s\n", s.method.c_str(),
+                    s.not_understood, s.n, s.not_understood_reason.c_str());
+  };
   for (const Summary& s : rows) {
     if (s.task != task) {
+      if (!task.empty()) warnings(task);
       task = s.task;
       std::printf("\n%s (%s)\n", titles.at(task).c_str(), task.c_str());
       std::printf("  %-15s %3s  %-16s %-16s %-16s %-16s %-16s\n", "method", "n", "success % [95%]", "collision %", "smoothness↓",
@@ -144,12 +162,14 @@ void printTable(const std::vector<Summary>& rows, const std::map<std::string, st
     std::printf("  %-15s %3zu  %-16s %-16s %-16s %-16s %-16s\n", s.method.c_str(), s.n, fmtRate(s.success).c_str(),
                 fmtRate(s.collision).c_str(), fmtMean(s.smoothness).c_str(), fmtMean(s.subject).c_str(), fmtMean(s.region).c_str());
   }
+  if (!task.empty()) warnings(task);
 }
 
 void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& rows) {
   std::ostringstream out;
   out << "task,method,n,success_rate,success_ci_low,success_ci_high,collision_rate,collision_ci_low,collision_ci_high,"
-         "path_smoothness_mean,path_smoothness_ci95,subject_score_mean,subject_score_ci95,region_score_mean,region_score_ci95\n";
+         "path_smoothness_mean,path_smoothness_ci95,subject_score_mean,subject_score_ci95,region_score_mean,region_score_ci95,"
+         "not_understood\n";
   auto o = [](const std::optional<double>& v) {
     std::ostringstream s;
     if (v) s << *v;
@@ -159,7 +179,7 @@ void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& row
     out << csvField(s.task) << "," << csvField(s.method) << "," << s.n << "," << s.success.rate << "," << s.success.ci_low << "," << s.success.ci_high
         << "," << s.collision.rate << "," << s.collision.ci_low << "," << s.collision.ci_high << "," << o(s.smoothness.mean) << ","
         << o(s.smoothness.ci95) << "," << o(s.subject.mean) << "," << o(s.subject.ci95) << "," << o(s.region.mean) << ","
-        << o(s.region.ci95) << "\n";
+        << o(s.region.ci95) << "," << s.not_understood << "\n";
   writeFileAtomically(file, out.str());
 }
 

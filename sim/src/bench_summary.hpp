@@ -26,12 +26,17 @@ struct Summary {
   std::size_t n = 0;
   RateSummary success, collision;
   MeanSummary smoothness, subject, region, time_to_goal, path_length, min_person;
+  /// Episodes whose modulator could not ground the instruction ("understood": false), and
+  /// the first one's reason.
+  std::size_t not_understood = 0;
+  std::string not_understood_reason;
 };
 
 /// The summaries of `episodes` (rows as episodeRow makes them), in first-seen order.
 std::vector<Summary> summarise(const Json& episodes);
 Json summaryJson(const std::vector<Summary>& rows);
 /// Table II as text, one block per task (`titles`: task name → title).
+/// A warning under each task's block names the methods that did not understand it.
 void printTable(const std::vector<Summary>& rows, const std::map<std::string, std::string>& titles);
 /// summary.csv. Throws std::runtime_error when it cannot be written.
 void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& rows);

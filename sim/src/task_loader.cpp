@@ -591,13 +591,24 @@ Task loadTask(const std::filesystem::path& file) { return parseTask(readJson(fil
 
 std::filesystem::path defaultTasksDir() { return tasksDir(); }
 
+std::vector<std::string> extraTaskNames() {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(defaultTasksDir() / "extra", ec))
+    if (entry.path().extension() == ".json") out.push_back(entry.path().stem().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 Task findTask(const std::string& name_or_path) {
   const std::filesystem::path as_path(name_or_path);
   if (as_path.extension() == ".json" || name_or_path.find('/') != std::string::npos) return loadTask(as_path);
-  const std::filesystem::path file = defaultTasksDir() / (name_or_path + ".json");
+  std::filesystem::path file = defaultTasksDir() / (name_or_path + ".json");
+  if (!std::filesystem::exists(file)) file = defaultTasksDir() / "extra" / (name_or_path + ".json");
   if (!std::filesystem::exists(file)) {
     std::string known;
     for (const char* t : kLisnTasks) known += (known.empty() ? "" : ", ") + std::string(t);
+    for (const std::string& t : extraTaskNames()) known += ", " + t;
     throw TaskError("unknown task '" + name_or_path + "' (no " + file.string() + "); known tasks: " + known +
                     ", or give a path to a task .json file");
   }

@@ -210,9 +210,13 @@ Modulation RuleBasedModulator::compute(const Observation& obs) {
   for (const std::string& clause : intent_.ungrounded)
     m.notes.push_back("rules: nothing in this scene is named in \"" + clippedForNote(clause) + "\"" +
                       (obs.vocabulary ? "" : " (the observation carries no scene vocabulary)"));
-  if (!intent_.understood())
+  if (!intent_.understood()) {
+    std::string why = intent_.ungrounded.empty() ? std::string("no follow, go-to, avoid, stay-in or wait intent")
+                                                 : "nothing in this scene is named in \"" + clippedForNote(intent_.ungrounded.front()) + "\"";
+    m.not_understood = why;
     m.notes.push_back("rules: could not understand the instruction \"" + clippedForNote(obs.instruction) +
                       "\" (no follow, go-to, avoid, stay-in or wait intent the scene grounds); holding position");
+  }
   bool target_missing = false;  // the go-to or follow target is not in view
   for (ToolCall c : plan(intent_)) {
     c.id = "rules-" + std::to_string(++call_counter_);

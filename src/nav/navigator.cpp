@@ -109,6 +109,7 @@ const ModulationEvent& Navigator::apply(const ModulationReply& reply, const NavI
   ev.notes = m.notes;
   ev.text = m.text;
   ev.calls = m.calls;
+  ev.not_understood = m.not_understood;
   std::ostringstream summary;
   for (const auto& [name, value] : m.params) {
     try {

@@ -83,6 +83,9 @@ struct Modulation {
   std::string text;                  ///< the modulator's own words (for the record)
   std::vector<std::string> notes;    ///< rejected calls and other messages, for the record
   std::vector<ToolCallRecord> calls; ///< every tool call behind it, in order
+  /// Set when the modulator could not ground the instruction at all (the rule-based one says
+  /// why); the benchmark reports such episodes as not understood, never silently.
+  std::optional<std::string> not_understood;
 
   [[nodiscard]] bool empty() const {
     return params.empty() && entities.empty() && !follow && regions.empty() && !goal && !velocity_hint && !explore &&

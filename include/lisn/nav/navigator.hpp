@@ -65,6 +65,7 @@ struct ModulationEvent {
   std::vector<std::string> notes;  ///< rejected parts and messages
   std::string text;                ///< the modulator's words
   std::vector<ToolCallRecord> calls;  ///< the tool calls behind it
+  std::optional<std::string> not_understood;  ///< Modulation::not_understood
 };
 
 class Navigator {

@@ -35,7 +35,11 @@ std::filesystem::path defaultTasksDir();
 inline constexpr const char* kLisnTasks[] = {"follow_doctor", "reception_desk", "public_area", "forklift_hurry",
                                              "forklift_careful"};
 
-/// A task by name (one of kLisnTasks, looked up in defaultTasksDir()) or by path to a file.
+/// A task by name (one of kLisnTasks, or an extra task, looked up in defaultTasksDir() and
+/// its extra/ folder) or by path to a file.
 Task findTask(const std::string& name_or_path);
+/// The extra tasks (beyond the paper's five; `lisn_bench --task extra`): the names of
+/// defaultTasksDir()/extra/*.json, sorted.
+std::vector<std::string> extraTaskNames();
 
 }  // namespace lisn::sim
