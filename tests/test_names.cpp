@@ -65,6 +65,8 @@ TEST_CASE("match: the best-ranked entries, several when several match, nothing f
   CHECK(grounded(h, "the reception desk") == "reception_desk");
   CHECK(grounded(h, "doctor in white coat") == "Doctor_1");
   CHECK(grounded(h, "the man in the grey suit") == "Visitor_7");
+  CHECK(grounded(h, "the red door") == "(nothing)");  // looks alone do not name a person
+  CHECK(grounded(h, "the doctor walking ahead") == "Doctor_1");  // a VLM's extra words do not hurt
   CHECK(grounded(h, "a bathroom") == "Restroom 1,Restroom 2");
   CHECK(grounded(h, "pharmacy") == "(nothing)");
   CHECK(grounded(h, "pharmacy counter") == "(nothing)");

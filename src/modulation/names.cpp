@@ -180,6 +180,15 @@ SceneVocabulary::Rank SceneVocabulary::rank(std::size_t entry, const std::vector
     }
   for (const std::set<std::string>& name : names_[entry])
     if (std::includes(matched.begin(), matched.end(), name.begin(), name.end())) r.complete = true;
+  // A person is named by a word of their name or type, or a person word, never by looks
+  // alone: "the red door" is not the visitor in the red jacket.
+  if (entries_[entry].kind == VocabularyEntry::Kind::kPerson) {
+    const bool named = std::any_of(matched.begin(), matched.end(), [&](const std::string& w) {
+      return lexicon_.isPersonWord(w) || std::any_of(names_[entry].begin(), names_[entry].end(),
+                                                     [&](const std::set<std::string>& n) { return n.count(w) > 0; });
+    });
+    if (!named) r.specific = 0;
+  }
   return r;
 }
 

@@ -22,6 +22,7 @@
 /// What ranks a candidate, in order: how many of the query's specific words (not a generic
 /// "person" or "area") it has, how many of its words in all, and whether one of its names is
 /// wholly in the query ("patients" is the patient's type, only part of "Patient Room 1").
+/// A person is named by a word of their name or type, or a person word, never by looks alone.
 /// Every entry with the best rank is returned: several candidates, when several match.
 
 #include <nlohmann/json_fwd.hpp>
