@@ -71,6 +71,8 @@ check "not understood: a warning with the reason" grep -q 'warning: modulator di
 check "not understood: in results.json" grep -q '"understood": false' "$tmp/pharm/results.json"
 check "not understood: counted in summary.csv" bash -c "tail -1 '$tmp/pharm/summary.csv' | grep -q ',2\$'"
 check "understood: true for a grounded instruction" grep -q '"understood": true' "$tmp/j1/results.json"
+check "the proxemic and motion metrics are in results.json" bash -c "grep -q '\"intimate_pct\": [0-9]' '$tmp/j1/results.json' && grep -q '\"avg_abs_jerk_mps3\"' '$tmp/j1/results.json'"
+check "progress lines give the failure's reason and the time left" bash -c "grep -q 's left)' '$tmp/pharm.out' && grep -q 'failure: never reached the goal' '$tmp/pharm.out'"
 check "--task extra runs the extra tasks only" bash -c "'$bench' --task extra --check | grep -q 'break_room scenario 1' && ! '$bench' --task extra --check | grep -q follow_doctor"
 
 # Ctrl-C, and SIGTERM (what a scheduler sends at a job's time limit): stops starting

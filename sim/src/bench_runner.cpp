@@ -124,13 +124,18 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
       }
       const std::size_t f = ++finished;
       std::lock_guard<std::mutex> lock(io);
+      // The time left at this pace: wall time so far × remaining / done.
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+      const double left = elapsed * static_cast<double>(mine.size() - f) / static_cast<double>(f);
       if (tty) {
         const int width = 30, filled = static_cast<int>(width * f / mine.size());
-        std::fprintf(stderr, "\r[%s%s] %zu/%zu episodes", std::string(static_cast<std::size_t>(filled), '#').c_str(),
-                     std::string(static_cast<std::size_t>(width - filled), ' ').c_str(), f, mine.size());
+        std::fprintf(stderr, "\r[%s%s] %zu/%zu episodes, %.0f s left ", std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                     std::string(static_cast<std::size_t>(width - filled), ' ').c_str(), f, mine.size(), left);
       } else {
-        std::fprintf(stderr, "[%zu/%zu] %s %s scenario %zu repeat %d: %s\n", f, mine.size(), j.task->name.c_str(), j.method.c_str(),
-                     j.scenario + 1, j.repeat, run.done[mine[k]]->metrics.success ? "success" : "failure");
+        const EpisodeMetrics& m = run.done[mine[k]]->metrics;
+        std::fprintf(stderr, "[%zu/%zu] %s %s scenario %zu repeat %d: %s%s%s (%.0f s left)\n", f, mine.size(), j.task->name.c_str(),
+                     j.method.c_str(), j.scenario + 1, j.repeat, m.success ? "success" : "failure",
+                     m.success || m.failure.empty() ? "" : ": ", m.success ? "" : m.failure.c_str(), left);
       }
     }
   };

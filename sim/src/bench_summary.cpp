@@ -60,8 +60,13 @@ Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& 
   e["path_length_m"] = m.path_length_m;
   e["min_person_distance_m"] = nullable(m.min_person_distance_m);
   e["avg_person_distance_m"] = nullable(m.avg_person_distance_m);
+  e["intimate_pct"] = nullable(m.intimate_pct);  // Hall's zones (docs/metrics.md)
+  e["personal_pct"] = nullable(m.personal_pct);
+  e["social_pct"] = nullable(m.social_pct);
   e["time_not_moving_s"] = m.time_not_moving_s;
   e["avg_speed_mps"] = m.avg_speed;
+  e["avg_abs_acceleration_mps2"] = m.avg_abs_acceleration;
+  e["avg_abs_jerk_mps3"] = m.avg_abs_jerk;
   e["sim_time_s"] = r.sim_time_s;
   e["modulations"] = r.modulations.size();
   // Whether the modulator grounded the instruction: false with its reason when it said it
@@ -100,7 +105,7 @@ std::vector<Summary> summarise(const Json& episodes) {
     s.method = key.second;
     s.n = rows.size();
     std::size_t ok = 0, hit = 0;
-    std::vector<std::optional<double>> sm, su, re, tg, pl, mp;
+    std::vector<std::optional<double>> sm, su, re, tg, pl, mp, in, pe, so, ac, je;
     for (const Json* e : rows) {
       // Results written before the field existed have no "understood": not counted.
       if (e->contains("understood") && (*e)["understood"].is_boolean() && !(*e)["understood"].get<bool>()) {
@@ -115,6 +120,13 @@ std::vector<Summary> summarise(const Json& episodes) {
       tg.push_back(opt("time_to_goal_s"));
       pl.push_back(opt("path_length_m"));
       mp.push_back(opt("min_person_distance_m"));
+      // Absent in results written before these fields: n/a, not 0.
+      auto opt_new = [&](const char* k) { return e->contains(k) ? opt(k) : std::optional<double>(); };
+      in.push_back(opt_new("intimate_pct"));
+      pe.push_back(opt_new("personal_pct"));
+      so.push_back(opt_new("social_pct"));
+      ac.push_back(opt_new("avg_abs_acceleration_mps2"));
+      je.push_back(opt_new("avg_abs_jerk_mps3"));
     }
     s.success = summarizeRate(ok, s.n);
     s.collision = summarizeRate(hit, s.n);
@@ -124,6 +136,11 @@ std::vector<Summary> summarise(const Json& episodes) {
     s.time_to_goal = summarizeMean(tg);
     s.path_length = summarizeMean(pl);
     s.min_person = summarizeMean(mp);
+    s.intimate = summarizeMean(in);
+    s.personal = summarizeMean(pe);
+    s.social = summarizeMean(so);
+    s.acceleration = summarizeMean(ac);
+    s.jerk = summarizeMean(je);
     out.push_back(s);
   }
   return out;
@@ -138,7 +155,9 @@ Json summaryJson(const std::vector<Summary>& rows) {
                    {"path_smoothness", meanJson(s.smoothness)}, {"subject_score", meanJson(s.subject)},
                    {"region_score", meanJson(s.region)}, {"time_to_goal_s", meanJson(s.time_to_goal)},
                    {"path_length_m", meanJson(s.path_length)}, {"min_person_distance_m", meanJson(s.min_person)},
-                   {"not_understood", s.not_understood}});
+                   {"intimate_pct", meanJson(s.intimate)}, {"personal_pct", meanJson(s.personal)},
+                   {"social_pct", meanJson(s.social)}, {"avg_abs_acceleration_mps2", meanJson(s.acceleration)},
+                   {"avg_abs_jerk_mps3", meanJson(s.jerk)}, {"not_understood", s.not_understood}});
   }
   return out;
 }
@@ -169,7 +188,7 @@ void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& row
   std::ostringstream out;
   out << "task,method,n,success_rate,success_ci_low,success_ci_high,collision_rate,collision_ci_low,collision_ci_high,"
          "path_smoothness_mean,path_smoothness_ci95,subject_score_mean,subject_score_ci95,region_score_mean,region_score_ci95,"
-         "not_understood\n";
+         "intimate_pct_mean,personal_pct_mean,social_pct_mean,avg_abs_acceleration_mean,avg_abs_jerk_mean,not_understood\n";
   auto o = [](const std::optional<double>& v) {
     std::ostringstream s;
     if (v) s << *v;
@@ -179,7 +198,8 @@ void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& row
     out << csvField(s.task) << "," << csvField(s.method) << "," << s.n << "," << s.success.rate << "," << s.success.ci_low << "," << s.success.ci_high
         << "," << s.collision.rate << "," << s.collision.ci_low << "," << s.collision.ci_high << "," << o(s.smoothness.mean) << ","
         << o(s.smoothness.ci95) << "," << o(s.subject.mean) << "," << o(s.subject.ci95) << "," << o(s.region.mean) << ","
-        << o(s.region.ci95) << "," << s.not_understood << "\n";
+        << o(s.region.ci95) << "," << o(s.intimate.mean) << "," << o(s.personal.mean) << "," << o(s.social.mean) << ","
+        << o(s.acceleration.mean) << "," << o(s.jerk.mean) << "," << s.not_understood << "\n";
   writeFileAtomically(file, out.str());
 }
 

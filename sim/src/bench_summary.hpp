@@ -26,6 +26,7 @@ struct Summary {
   std::size_t n = 0;
   RateSummary success, collision;
   MeanSummary smoothness, subject, region, time_to_goal, path_length, min_person;
+  MeanSummary intimate, personal, social, acceleration, jerk;  ///< Francis et al. 2023's proxemics and motion
   /// Episodes whose modulator could not ground the instruction ("understood": false), and
   /// the first one's reason.
   std::size_t not_understood = 0;
