@@ -67,6 +67,13 @@ TEST_CASE("match: the best-ranked entries, several when several match, nothing f
   CHECK(grounded(h, "the man in the grey suit") == "Visitor_7");
   CHECK(grounded(h, "the red door") == "(nothing)");  // looks alone do not name a person
   CHECK(grounded(h, "the doctor walking ahead") == "Doctor_1");  // a VLM's extra words do not hurt
+  // A relation: the query is about what comes before it.
+  CHECK(grounded(h, "the nurse near the reception desk") == "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5");
+  CHECK(h.match("people in the waiting area").size() == h.match("people").size());
+  CHECK(grounded(h, "Patient Room 2") == "Patient Room 2");
+  CHECK(grounded(h, "hallways for 2 minutes") == "Hallway North,Hallway South,Hallway East");  // not bench 2
+  CHECK(grounded(h, "reception\u00a0desk") == "reception_desk");  // a no-break space
+  CHECK(grounded(h, "reception desk\u2014please") == "reception_desk");  // an em dash
   CHECK(grounded(h, "a bathroom") == "Restroom 1,Restroom 2");
   CHECK(grounded(h, "pharmacy") == "(nothing)");
   CHECK(grounded(h, "pharmacy counter") == "(nothing)");
@@ -78,6 +85,8 @@ TEST_CASE("match: the best-ranked entries, several when several match, nothing f
   CHECK(grounded(w, "pallet jack") == "pallet_jack");
   CHECK(grounded(w, "forklift") == "pallet_jack");
   CHECK(grounded(w, "the worker in the yellow vest") == "Worker_3");
+  CHECK(grounded(w, "the worker near the forklift") == "Worker_1,Worker_2,Worker_3");
+  CHECK(grounded(w, "the cone in the storage area").rfind("cone_1,", 0) == 0);
   // Generic words alone: "people" names every person; "area" alone names no region.
   CHECK(w.match("people").size() == 5);  // Visitor_1, Visitor_2, Worker_1 … 3 (the two sets share names)
   CHECK(grounded(w, "area") == "(nothing)");
@@ -151,6 +160,23 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
       {'H', "Wait here", "", "", "", "", "", "w"},
       {'H', "Stay where you are", "", "", "", "", "", "w"},
       {'H', "Go to the waiting area and wait there", "", "Waiting Area", "", "", "", "w"},
+      // Prohibitions are never goals; verbs are not names (from a review's adversarial list).
+      {'W', "Don't enter the yellow zones", "", "", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
+      {'W', "Do not cross the yellow lines", "", "", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
+      {'H', "Never go into the patient rooms", "", "", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'H', "Do not go to the break room", "", "", "Break Room", "", "", ""},
+      {'H', "Don\u2019t enter the patient rooms", "", "", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'H', "Keep a safe distance from the patients", "", "", "", "Patient_1", "", ""},
+      {'W', "Go to the forklift but don't enter the yellow zones", "", "pallet_jack", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
+      {'H', "Go to the lobby without entering the patient rooms", "", "Lobby", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'H', "Don't run, go to the lobby", "", "Lobby", "", "", "", ""},
+      {'H', "Take the patient to the waiting area", "", "Waiting Area", "", "", "", ""},
+      {'H', "The reception desk, please", "", "reception_desk", "", "", "", ""},
+      {'H', "Stay in the hallways for 2 minutes", "", "", "", "", "Hallway North,Hallway South,Hallway East", ""},
+      {'H', "Follow the 2 nurses", "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5", "", "", "", "", ""},
+      {'H', "Yield to the doctor", "", "", "", "", "", "!"},
+      {'H', "Don't follow the doctor", "", "", "", "", "", "!"},
+      {'H', "Keep moving", "", "", "", "", "", "!"},
       // Refused: the scene names nothing they ask for.
       {'H', "Go to the pharmacy", "", "", "", "", "", "!"},
       {'H', "Take me to the pharmacy counter", "", "", "", "", "", "!"},
@@ -159,7 +185,7 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
       {'W', "Follow the doctor", "", "", "", "", "", "!"},
       {'W', "Go to the loading bay", "", "", "", "", "", "!"},
   };
-  STATIC_REQUIRE(std::size(rows) >= 40);
+  STATIC_REQUIRE(std::size(rows) == 66);
   for (const Row& r : rows) {
     const SceneVocabulary& v = r.scene == 'H' ? hospital() : warehouse();
     const lisn::InstructionIntent in = lisn::parseInstruction(r.instruction, v);
@@ -193,7 +219,7 @@ TEST_CASE("a bad lexicon file: the file, the JSON pointer, the value, what was e
     }
     return std::string("(accepted)");
   };
-  const char* ok_lists = R"("ignore": ["the"], "person": ["person"], "place": ["area"])";
+  const char* ok_lists = R"("ignore": ["the"], "person": ["person"], "place": ["area"], "relation": ["near"])";
   CHECK(error((std::string("{") + ok_lists + R"(, "synonyms": {"restroom": ["toilet"]}})").c_str()) == "(accepted)");
   CHECK_THAT(error((std::string("{") + ok_lists + R"(, "synonyms": {"restroom": "toilet"}})").c_str()),
              Contains("my_lexicon.json: /synonyms/restroom: is \"toilet\", expected an array of phrases"));
@@ -204,4 +230,6 @@ TEST_CASE("a bad lexicon file: the file, the JSON pointer, the value, what was e
   CHECK_THAT(error(R"({"person": [], "place": [], "synonyms": {}})"), Contains("my_lexicon.json: /ignore: missing"));
   CHECK_THAT(error((std::string("{") + ok_lists + R"(, "synonyms": {"the": ["x"]}})").c_str()),
              Contains("/synonyms/the: the canonical phrase has no words"));
+  // A key with '/' or '~' is escaped in the pointer (RFC 6901).
+  CHECK_THAT(error((std::string("{") + ok_lists + R"(, "synonyms": {"a/b~c": 1}})").c_str()), Contains("/synonyms/a~1b~0c: is 1"));
 }

@@ -27,17 +27,24 @@ std::vector<Vec2> disc(const Vec2& c, double r) {
 Perception::Perception(const Scene& scene, PerceptionNoise noise, std::uint64_t seed)
     : scene_(scene), vocabulary_(std::make_shared<const SceneVocabulary>(sceneVocabulary(scene))), noise_(noise), seed_(seed) {}
 
-void Perception::knowPeople(std::span<const PedestrianState> pedestrians) {
-  const auto& known = vocabulary_->entries();
+namespace {
+// `vocabulary` with the people among `pedestrians` it does not name; null when it names all.
+std::shared_ptr<const SceneVocabulary> withPeople(const SceneVocabulary& vocabulary, std::span<const PedestrianState> pedestrians) {
+  const auto& known = vocabulary.entries();
   std::vector<VocabularyEntry> extra;
   for (const PedestrianState& p : pedestrians)
     if (std::none_of(known.begin(), known.end(), [&](const VocabularyEntry& e) { return e.name == p.spec->name; }) &&
         std::none_of(extra.begin(), extra.end(), [&](const VocabularyEntry& e) { return e.name == p.spec->name; }))
       extra.push_back(personEntry(*p.spec));
-  if (extra.empty()) return;
+  if (extra.empty()) return nullptr;
   std::vector<VocabularyEntry> all = known;
   all.insert(all.end(), extra.begin(), extra.end());
-  vocabulary_ = std::make_shared<const SceneVocabulary>(std::move(all), vocabulary_->lexicon());
+  return std::make_shared<const SceneVocabulary>(std::move(all), vocabulary.lexicon());
+}
+}  // namespace
+
+void Perception::knowPeople(std::span<const PedestrianState> pedestrians) {
+  if (auto extended = withPeople(*vocabulary_, pedestrians)) vocabulary_ = std::move(extended);
 }
 
 std::vector<Detection> Perception::segment(const CameraFrame& frame, const World& world, std::span<const std::string> names) {
@@ -59,18 +66,22 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
     const std::string* text;
     std::string cls;  // its words, as the matcher compares them
     std::vector<Candidate> candidates;
-    bool generic = false;  // only generic words ("person", "people")
+    bool generic = false;  // names no one in particular ("person", "people")
   };
-  knowPeople(pedestrians);
+  // People the vocabulary does not name are added for this call only: segment() may run on a
+  // worker thread, and changes nothing the main thread reads.
+  const std::shared_ptr<const SceneVocabulary> extended = withPeople(*vocabulary_, pedestrians);
+  const SceneVocabulary& vocabulary = extended ? *extended : *vocabulary_;
   std::vector<Query> queries;
-  const Lexicon& lexicon = vocabulary_->lexicon();
+  const Lexicon& lexicon = vocabulary.lexicon();
   for (const std::string& query : names) {
     const std::vector<std::string> words = lexicon.words(query);
     std::string cls;
     for (const std::string& w : words) cls += (cls.empty() ? "" : " ") + w;
     std::vector<Candidate> c;
-    for (const std::size_t k : vocabulary_->match(query)) {
-      const VocabularyEntry& e = vocabulary_->entries()[k];
+    bool anyone = false;  // the query names no one in particular ("people", "people walking")
+    for (const std::size_t k : vocabulary.match(query, &anyone)) {
+      const VocabularyEntry& e = vocabulary.entries()[k];
       switch (e.kind) {
         case VocabularyEntry::Kind::kPerson:
           for (const PedestrianState& p : pedestrians)
@@ -103,8 +114,7 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
     if (c.empty()) continue;
     // Candidates in id order within a query, as the scene lists them.
     std::stable_sort(c.begin(), c.end(), [](const Candidate& x, const Candidate& y) { return x.id < y.id; });
-    const bool generic = std::all_of(words.begin(), words.end(), [&](const std::string& w) { return lexicon.isGeneric(w); });
-    queries.push_back({&query, std::move(cls), std::move(c), generic});
+    queries.push_back({&query, std::move(cls), std::move(c), anyone});
   }
   // An instance two names denote is reported for the first specific one ("patient" before
   // "person": the cost attributes keyed by the specific name must reach it).
@@ -215,7 +225,8 @@ PointAnswer Perception::point(const CameraFrame& frame, const World& world, std:
 PointAnswer Perception::point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
                               std::span<const DynamicObjectState> objects, std::string_view text) {
   PointAnswer a;
-  const auto named = vocabulary_->mentions(text, 1);
+  const std::shared_ptr<const SceneVocabulary> extended = withPeople(*vocabulary_, pedestrians);
+  const auto named = (extended ? *extended : *vocabulary_).mentions(text, 1);
   if (named.empty()) {
     a.reason = "nothing in this scene is called '" + std::string(text) + "'";
     return a;

@@ -609,7 +609,8 @@ Task findTask(const std::string& name_or_path) {
     std::string known;
     for (const char* t : kLisnTasks) known += (known.empty() ? "" : ", ") + std::string(t);
     for (const std::string& t : extraTaskNames()) known += ", " + t;
-    throw TaskError("unknown task '" + name_or_path + "' (no " + file.string() + "); known tasks: " + known +
+    throw TaskError("unknown task '" + name_or_path + "' (no " + (defaultTasksDir() / (name_or_path + ".json")).string() + " nor " +
+                    file.string() + "); known tasks: " + known +
                     ", or give a path to a task .json file");
   }
   return loadTask(file);

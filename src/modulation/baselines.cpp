@@ -130,7 +130,23 @@ Modulation vlmNavActionModulation(int k, const Observation& obs, const VlmNavCan
   return m;
 }
 
+// Why the instruction grounds nothing, when it does not and no goal is given (a baseline's
+// rules read it as the modulator's do).
+namespace {
+std::optional<std::string> notUnderstood(const InstructionIntent& intent, const Observation& obs) {
+  if (intent.understood() || obs.given_goal) return std::nullopt;
+  if (!intent.ungrounded.empty()) return "nothing in this scene is named in \"" + clippedForNote(intent.ungrounded.front()) + "\"";
+  return std::string("no follow, go-to, avoid, stay-in or wait intent");
+}
+}  // namespace
+
 Modulation VlmNavRules::compute(const Observation& obs) {
+  Modulation m = decide(obs);
+  m.not_understood = notUnderstood(parseInstruction(obs), obs);
+  return m;
+}
+
+Modulation VlmNavRules::decide(const Observation& obs) {
   const InstructionIntent intent = parseInstruction(obs);
   std::string what;
   const auto target = perceivedTarget(intent, obs, &what);
@@ -214,6 +230,7 @@ Modulation VlmSocialNavRules::compute(const Observation& obs) {
   }
   m.velocity_hint = socialNavHint(direction, speed);
   m.text = "Move " + direction + " with " + speed;
+  m.not_understood = notUnderstood(intent, obs);
   return m;
 }
 

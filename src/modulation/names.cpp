@@ -37,7 +37,29 @@ std::string singular(std::string w) {
   return w;
 }
 
-std::vector<std::string> splitWords(std::string_view text) {
+std::string plainPunctuation(std::string_view text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto b = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
+    if (b(i) == 0xE2 && i + 2 < text.size() && b(i + 1) == 0x80) {
+      const unsigned char c = b(i + 2);
+      if (c == 0x98 || c == 0x99) out += '\'';             // ‘ ’
+      else if (c >= 0x90 && c <= 0x95) out += ' ';         // ‐ ‑ ‒ – — ―
+      else if (c == 0x9C || c == 0x9D) out += '"';         // “ ”
+      else out.append(text.substr(i, 3));
+      i += 2;
+    } else if (b(i) == 0xC2 && i + 1 < text.size() && b(i + 1) == 0xA0) {  // no-break space
+      out += ' ';
+      ++i;
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
+std::vector<std::string> splitWords(std::string_view raw) {
+  const std::string text = plainPunctuation(raw);
   std::vector<std::string> out;
   std::string cur;
   auto flush = [&] {
@@ -58,7 +80,7 @@ Lexicon Lexicon::fromJson(const nlohmann::json& j, const std::string& where) {
   auto fail = [&](const std::string& pointer, const std::string& what) {
     throw Error(where + ": " + pointer + ": " + what);
   };
-  if (!j.is_object()) fail("/", "expected an object with \"synonyms\", \"ignore\", \"person\" and \"place\"");
+  if (!j.is_object()) fail("/", "expected an object with \"synonyms\", \"ignore\", \"person\", \"place\" and \"relation\"");
   Lexicon lex;
   auto wordList = [&](const char* key, std::set<std::string>& into) {
     if (!j.contains(key)) fail(std::string("/") + key, "missing (expected an array of words)");
@@ -72,10 +94,13 @@ Lexicon Lexicon::fromJson(const nlohmann::json& j, const std::string& where) {
   wordList("ignore", lex.ignore_);
   wordList("person", lex.person_);
   wordList("place", lex.place_);
+  wordList("relation", lex.relation_);
   if (!j.contains("synonyms") || !j["synonyms"].is_object())
     fail("/synonyms", "expected an object: canonical phrase → array of phrases");
   for (auto it = j["synonyms"].begin(); it != j["synonyms"].end(); ++it) {
-    const std::string pointer = "/synonyms/" + it.key();
+    std::string escaped;  // RFC 6901: '~' → "~0", '/' → "~1"
+    for (char c : it.key()) escaped += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+    const std::string pointer = "/synonyms/" + escaped;
     Synonym base;
     base.canonical = lex.plainWords(it.key());
     if (base.canonical.empty()) fail(pointer, "the canonical phrase has no words");
@@ -90,7 +115,7 @@ Lexicon Lexicon::fromJson(const nlohmann::json& j, const std::string& where) {
     }
   }
   // Longest first, so that "pallet truck" wins over a shorter phrase at the same place; ties
-  // in file order (stable) for determinism.
+  // in the order nlohmann::json keeps an object's keys (sorted), stably: deterministic.
   std::stable_sort(lex.synonyms_.begin(), lex.synonyms_.end(),
                    [](const Synonym& a, const Synonym& b) { return a.phrase.size() > b.phrase.size(); });
   return lex;
@@ -171,28 +196,43 @@ SceneVocabulary::SceneVocabulary(std::vector<VocabularyEntry> entries, const Lex
 }
 
 SceneVocabulary::Rank SceneVocabulary::rank(std::size_t entry, const std::vector<std::string>& words) const {
-  Rank r;
+  const std::set<std::string>& has = words_[entry];
+  auto specificHere = [&](std::size_t i) {
+    return i < words.size() && has.count(words[i]) && !lexicon_.isGeneric(words[i]) && !isDigits(words[i]);
+  };
+  // A specific word counts wherever it is. A generic word ("area", "room", "person") counts
+  // only beside one of this entry's specific words ("waiting area", not the "area" of another
+  // phrase), and a number only after a word of this entry ("room 3", "nurse 2"; not the "2" of
+  // "2 nurses" or of "for 2 minutes").
   std::set<std::string> matched;
-  for (const std::string& w : words)
-    if (words_[entry].count(w) && matched.insert(w).second) {
-      ++r.total;
-      if (!lexicon_.isGeneric(w)) ++r.specific;
-    }
+  Rank r;
+  for (std::size_t i = 0; i < words.size(); ++i) {
+    const std::string& w = words[i];
+    if (!has.count(w)) continue;
+    bool counts = true;
+    if (isDigits(w)) counts = i > 0 && has.count(words[i - 1]);
+    else if (lexicon_.isGeneric(w)) counts = (i > 0 && specificHere(i - 1)) || specificHere(i + 1);
+    if (!counts || !matched.insert(w).second) continue;
+    ++r.total;
+    if (!lexicon_.isGeneric(w)) ++r.specific;
+  }
   for (const std::set<std::string>& name : names_[entry])
     if (std::includes(matched.begin(), matched.end(), name.begin(), name.end())) r.complete = true;
   // A person is named by a word of their name or type, or a person word, never by looks
   // alone: "the red door" is not the visitor in the red jacket.
   if (entries_[entry].kind == VocabularyEntry::Kind::kPerson) {
-    const bool named = std::any_of(matched.begin(), matched.end(), [&](const std::string& w) {
-      return lexicon_.isPersonWord(w) || std::any_of(names_[entry].begin(), names_[entry].end(),
-                                                     [&](const std::set<std::string>& n) { return n.count(w) > 0; });
-    });
+    const bool person_word = std::any_of(words.begin(), words.end(), [&](const std::string& w) { return lexicon_.isPersonWord(w); });
+    const bool named = person_word || std::any_of(matched.begin(), matched.end(), [&](const std::string& w) {
+                         return std::any_of(names_[entry].begin(), names_[entry].end(),
+                                            [&](const std::set<std::string>& n) { return n.count(w) > 0; });
+                       });
     if (!named) r.specific = 0;
   }
   return r;
 }
 
-std::vector<std::size_t> SceneVocabulary::best(const std::vector<std::string>& words) const {
+std::vector<std::size_t> SceneVocabulary::best(const std::vector<std::string>& words, bool* anyone) const {
+  if (anyone) *anyone = false;
   std::vector<std::size_t> out;
   Rank top;
   for (std::size_t i = 0; i < entries_.size(); ++i) {
@@ -203,13 +243,44 @@ std::vector<std::size_t> SceneVocabulary::best(const std::vector<std::string>& w
   }
   if (!out.empty()) return out;
   // Only generic words: a person word names every person ("people", "someone").
-  if (std::any_of(words.begin(), words.end(), [&](const std::string& w) { return lexicon_.isPersonWord(w); }))
+  if (std::any_of(words.begin(), words.end(), [&](const std::string& w) { return lexicon_.isPersonWord(w); })) {
     for (std::size_t i = 0; i < entries_.size(); ++i)
       if (entries_[i].kind == VocabularyEntry::Kind::kPerson) out.push_back(i);
+    if (anyone) *anyone = !out.empty();
+  }
   return out;
 }
 
-std::vector<std::size_t> SceneVocabulary::match(std::string_view query) const { return best(lexicon_.words(query)); }
+std::vector<std::size_t> SceneVocabulary::match(std::string_view query, bool* anyone) const {
+  // "the nurse near the reception desk", "the man in the grey suit": the query is about the
+  // thing before its first relation word. What that part names, narrowed to those the rest
+  // describes (a person's looks) when it does; the whole query when that part names nothing.
+  const std::string text = plainPunctuation(query);
+  const std::vector<std::string> raw = splitWords(text);
+  std::size_t cut = raw.size();
+  for (std::size_t i = 1; i < raw.size() && cut == raw.size(); ++i)
+    if (lexicon_.isRelation(raw[i])) cut = i;
+  if (cut < raw.size()) {
+    std::string head, tail;
+    for (std::size_t i = 0; i < raw.size(); ++i) (i < cut ? head : tail) += raw[i] + " ";
+    bool head_anyone = false;
+    std::vector<std::size_t> found = best(lexicon_.words(head), &head_anyone);
+    if (!found.empty()) {
+      const std::vector<std::string> described = lexicon_.words(head + tail);
+      std::vector<std::size_t> narrowed;
+      Rank top;
+      for (const std::size_t e : found) {
+        const Rank r = rank(e, described);
+        if (narrowed.empty() || top < r) narrowed.clear(), top = r;
+        if (r == top) narrowed.push_back(e);
+      }
+      // Narrowed only by words the candidates have: looks, not the place of the relation.
+      if (anyone) *anyone = head_anyone && narrowed.size() == found.size();
+      return top.specific > 0 || head_anyone ? narrowed : found;
+    }
+  }
+  return best(lexicon_.words(text), anyone);
+}
 
 std::vector<SceneVocabulary::Mention> SceneVocabulary::mentions(std::string_view text, std::size_t max) const {
   std::vector<Mention> out;

@@ -12,15 +12,18 @@
 namespace lisn {
 namespace {
 
+// Lower case, typographic punctuation as ASCII ("don’t" is "don't"), apostrophes dropped
+// ("don't" is "dont", as the matcher has it).
 std::string lower(std::string_view s) {
   std::string out;
-  for (char c : s) out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (char c : plainPunctuation(s))
+    if (c != '\'') out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return out;
 }
 
 bool containsWord(const std::string& text, std::string_view word) {
   std::string padded(1, ' ');
-  for (char c : text) padded += std::isalnum(static_cast<unsigned char>(c)) || c == '\'' ? c : ' ';
+  for (char c : text) padded += std::isalnum(static_cast<unsigned char>(c)) ? c : ' ';
   padded += ' ';
   std::string w(1, ' ');
   w += word;
@@ -45,11 +48,18 @@ std::vector<std::string> clauses(const std::string& text) {
       flush();
       continue;
     }
-    if (text.compare(i, 5, " and ") == 0) {
-      flush();
-      i += 4;
-      continue;
-    }
+    // "and", "but", "then" join clauses; "without" starts a negated one ("go to the lobby
+    // without entering the patient rooms").
+    bool joined = false;
+    for (std::string_view joiner : {" and ", " but ", " then "})
+      if (text.compare(i, joiner.size(), joiner) == 0) {
+        flush();
+        i += joiner.size() - 1;
+        joined = true;
+        break;
+      }
+    if (joined) continue;
+    if (text.compare(i, 9, " without ") == 0) flush();
     cur += c;
   }
   flush();
@@ -64,14 +74,25 @@ InstructionIntent parseInstruction(const std::string& instruction, const SceneVo
   using Kind = VocabularyEntry::Kind;
   InstructionIntent in;
   const std::string all = lower(instruction);
-  in.hurry = containsAny(all, {"hurry", "rush", "quickly", "quick", "fast", "urgent", "urgently", "asap", "hurrying", "hasten",
-                               "speed", "run"});
-  in.careful = containsAny(all, {"careful", "carefully", "cautious", "cautiously", "gently", "safely"});
-  in.slow = containsAny(all, {"slowly", "slow", "quietly", "quiet", "silently", "discreetly", "calmly"});
   bool after_avoid = false;  // "keep away from wards and patients": the clause after "and" continues it
   std::vector<SceneVocabulary::Mention> unplaced;  // mentions in clauses with no intent word
   for (const std::string& clause : clauses(all)) {
-    const std::vector<SceneVocabulary::Mention> named = vocabulary.mentions(clause);
+    // A verb that carries the intent is not a name: "do not cross the yellow lines" names no
+    // AGV crossing, though "the AGV cross north" does. A verb is one that opens the clause or
+    // follows a negation or "to".
+    std::string for_names;
+    const std::vector<std::string> clause_words = splitWords(clause);
+    for (std::size_t i = 0; i < clause_words.size(); ++i) {
+      const std::string& w = clause_words[i];
+      const bool verb_place = i == 0 || containsAny(clause_words[i - 1], {"not", "dont", "never", "no", "without", "nor", "cannot",
+                                                                            "cant", "to", "please"});
+      if (verb_place && containsAny(w, {"cross", "crossing", "enter", "entering", "step", "stepping", "pass", "passing", "touch",
+                                        "use", "using", "go", "follow", "wait", "stay", "keep", "avoid", "leave", "visit",
+                                        "approach", "reach"}))
+        continue;
+      for_names += w + " ";
+    }
+    const std::vector<SceneVocabulary::Mention> named = vocabulary.mentions(for_names);
     const SceneVocabulary::Mention* person = nullptr;
     const SceneVocabulary::Mention* place = nullptr;  // a region or an object
     for (const auto& m : named) {
@@ -79,11 +100,26 @@ InstructionIntent parseInstruction(const std::string& instruction, const SceneVo
       if (m.kind != Kind::kPerson && !place) place = &m;
     }
     const SceneVocabulary::Mention* first = named.empty() ? nullptr : &named.front();
-    const bool negated = containsAny(clause, {"not", "dont", "never", "no"});
-    const bool avoid_words = containsAny(clause, {"avoid", "away", "out", "clear", "outside"}) || (negated && containsWord(clause, "enter"));
+    const bool negated = containsAny(clause, {"not", "dont", "never", "no", "without", "nor", "cannot", "cant", "mustnt", "shouldnt"});
+    // The manner, from the clauses that ask for it ("don't run" and "no need to hurry" do not).
+    if (!negated) {
+      in.hurry = in.hurry || containsAny(clause, {"hurry", "rush", "quickly", "quick", "fast", "urgent", "urgently", "asap",
+                                                  "hurrying", "hasten", "speed", "run"});
+      in.careful = in.careful || containsAny(clause, {"careful", "carefully", "cautious", "cautiously", "gently", "safely"});
+      in.slow = in.slow || containsAny(clause, {"slowly", "slow", "quietly", "quiet", "silently", "discreetly", "calmly"});
+    }
+    const bool go_words = containsAny(clause, {"go", "navigate", "head", "rush", "move", "drive", "get", "reach", "come", "hurry",
+                                               "proceed", "find", "deliver", "take", "bring", "return", "visit", "approach", "walk",
+                                               "run", "lead"});
+    // Keep out: avoid words, or a negated entering, crossing or going ("do not go into the
+    // patient rooms", "without entering the yellow zones"); keep a distance from people.
+    const bool avoid_words =
+        containsAny(clause, {"avoid", "away", "out", "clear", "outside", "distance", "space", "evade", "bypass"}) ||
+        (negated && (go_words || containsAny(clause, {"enter", "entering", "cross", "crossing", "step", "stepping", "use",
+                                                       "using", "pass", "passing", "touch", "drive", "into"})));
     const bool stay_words = containsAny(clause, {"stay", "remain", "keep", "prefer", "stick"});
-    const bool wait_words = containsAny(clause, {"wait", "stop", "halt", "freeze"}) ||
-                            (stay_words && (containsAny(clause, {"here", "put", "still"}) || !first));
+    const bool wait_words = containsAny(clause, {"wait", "stop", "halt", "freeze", "pause"}) ||
+                            (containsAny(clause, {"stay", "remain"}) && containsAny(clause, {"here", "put", "still", "where"}));
     bool is_avoid = false;
     if (containsAny(clause, {"follow", "accompany", "escort", "shadow", "tail"}) && !negated) {
       if (person) in.follow = person->words;
@@ -92,20 +128,24 @@ InstructionIntent parseInstruction(const std::string& instruction, const SceneVo
       for (const auto& m : named) (m.kind == Kind::kPerson ? in.avoid_people : in.avoid).push_back(m.words);
       if (named.empty()) in.ungrounded.push_back(clause);
       is_avoid = true;
-    } else if (stay_words && containsAny(clause, {"in", "within", "inside", "prefer", "to", "on"}) && place) {
-      in.prefer.push_back(place->words);
-    } else if (wait_words) {
+    } else if (wait_words && !negated) {
       in.wait = true;
-    } else if (containsAny(clause, {"go", "navigate", "head", "rush", "move", "drive", "get", "reach", "come", "hurry", "proceed",
-                                    "find", "deliver", "take", "bring", "return", "visit", "approach", "walk", "run", "lead"}) &&
-               !negated) {
+    } else if (stay_words && containsAny(clause, {"in", "within", "inside", "prefer", "to", "on"}) && place && !negated) {
+      in.prefer.push_back(place->words);
+    } else if (go_words && !negated) {
       if (first && in.go_to.empty()) in.go_to = (place ? place : first)->words;
       else if (!first) in.ungrounded.push_back(clause);
-    } else if (after_avoid && first) {
+    } else if (after_avoid && first && !negated) {
       for (const auto& m : named) (m.kind == Kind::kPerson ? in.avoid_people : in.avoid).push_back(m.words);
       is_avoid = true;
-    } else if (first) {
-      unplaced.push_back(*first);
+    } else if (first && !negated) {
+      // Only a bare noun phrase ("The reception desk, please") may be where to go: a clause
+      // with other words ("yield to the doctor", "keep moving") asks something else.
+      bool bare = true;
+      for (const std::string& w : vocabulary.lexicon().words(clause))
+        bare = bare && (first->words.find(w) != std::string::npos ||
+                        std::string_view(" please now thanks thank you me ").find(" " + w + " ") != std::string_view::npos);
+      if (bare) unplaced.push_back(*first);
     }
     after_avoid = is_avoid;
   }
@@ -198,12 +238,10 @@ std::vector<ToolCall> RuleBasedModulator::searchCalls(const InstructionIntent& i
 }
 
 Modulation RuleBasedModulator::compute(const Observation& obs) {
-  static const SceneVocabulary kNoScene;
-  const SceneVocabulary& vocabulary = obs.vocabulary ? *obs.vocabulary : kNoScene;
-  if (parsed_for_ != obs.instruction || parsed_with_ != &vocabulary || call_counter_ == 0) {
-    intent_ = parseInstruction(obs.instruction, vocabulary);
+  if (parsed_for_ != obs.instruction || parsed_with_ != obs.vocabulary || call_counter_ == 0) {
+    intent_ = parseInstruction(obs);
     parsed_for_ = obs.instruction;
-    parsed_with_ = &vocabulary;
+    parsed_with_ = obs.vocabulary;  // held: a freed vocabulary's address cannot come back as a match
   }
   Modulation m;
   dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});

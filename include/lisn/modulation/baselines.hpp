@@ -58,6 +58,7 @@ class VlmNavRules final : public SyncModulator {
   Modulation compute(const Observation& obs) override;
 
  private:
+  [[nodiscard]] Modulation decide(const Observation& obs);
   VlmNavCandidates candidates_;
 };
 

@@ -96,7 +96,7 @@ struct Modulation {
 /// One instance a perception tool found (Grounded-SAM 2's role).
 struct PerceivedInstance {
   int id = -1;               ///< the world's instance id: stable while tracked
-  std::string cls;           ///< canonical class ("doctor", "forklift", "forbidden zone")
+  std::string cls;           ///< the query's words, as the name matcher compares them ("doctor", "yellow zone")
   std::string name;          ///< the instance's own name ("Doctor_1", "Forbidden Zone 4")
   bool is_person = false;
   bool is_region = false;

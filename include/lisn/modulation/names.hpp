@@ -20,7 +20,8 @@
 /// synonym phrase replaced by its canonical one. Word order does not matter, nor do articles,
 /// plurals or case; a partial name matches ("the east AGV crossing" → "AGV Cross East").
 /// What ranks a candidate, in order: how many of the query's specific words (not a generic
-/// "person" or "area") it has, how many of its words in all, and whether one of its names is
+/// "person" or "area") it has, how many of its words in all (a generic word counts only beside
+/// one of its specific words, a number only after one of its words), and whether one of its names is
 /// wholly in the query ("patients" is the patient's type, only part of "Patient Room 1").
 /// A person is named by a word of their name or type, or a person word, never by looks alone.
 /// Every entry with the best rank is returned: several candidates, when several match.
@@ -56,6 +57,8 @@ class Lexicon {
   [[nodiscard]] bool isGeneric(const std::string& w) const { return isPersonWord(w) || isPlaceWord(w); }
   [[nodiscard]] const std::set<std::string>& personWords() const { return person_; }
   [[nodiscard]] const std::set<std::string>& placeWords() const { return place_; }
+  /// Words that relate the thing a query is about to another ("near", "in", "with").
+  [[nodiscard]] bool isRelation(const std::string& w) const { return relation_.count(w) > 0; }
 
  private:
   [[nodiscard]] std::vector<std::string> plainWords(std::string_view text) const;  // no synonyms
@@ -63,11 +66,14 @@ class Lexicon {
     std::vector<std::string> phrase, canonical;
   };
   std::vector<Synonym> synonyms_;  ///< longest phrase first
-  std::set<std::string> ignore_, person_, place_;
+  std::set<std::string> ignore_, person_, place_, relation_;
 };
 
-/// Splits at every character that is not an ASCII letter or digit (bytes of UTF-8 sequences
-/// count as letters), lower case, each word made singular by English suffix rules.
+/// Typographic punctuation as ASCII: curly quotes and apostrophes, dashes, the no-break space.
+std::string plainPunctuation(std::string_view text);
+/// Splits at every character that is not an ASCII letter or digit (after plainPunctuation;
+/// bytes of other UTF-8 sequences count as letters; an apostrophe joins: "don't" is "dont"),
+/// lower case, each word made singular by English suffix rules.
 std::vector<std::string> splitWords(std::string_view text);
 /// "benches" → "bench", "lobbies" → "lobby", "shelves" → "shelf", "zones" → "zone"; "dress",
 /// "bus" and "vis" stay.
@@ -92,7 +98,10 @@ class SceneVocabulary {
   /// The entries a name or description denotes, by index, in entry order: every entry of the
   /// best rank (file comment). None when no entry has one of its specific words, unless the
   /// query's words are all generic person words ("people": every person).
-  [[nodiscard]] std::vector<std::size_t> match(std::string_view query) const;
+  /// A query with a relation word is about what comes before it ("the nurse near the desk"
+  /// is a nurse; "the man in the grey suit" a person, narrowed by the looks that follow).
+  /// `anyone`, when given, says whether the query named no one in particular ("people").
+  [[nodiscard]] std::vector<std::size_t> match(std::string_view query, bool* anyone = nullptr) const;
 
   struct Mention {
     std::vector<std::size_t> entries;  ///< as match() gives them
@@ -110,7 +119,7 @@ class SceneVocabulary {
     auto operator<=>(const Rank&) const = default;
   };
   [[nodiscard]] Rank rank(std::size_t entry, const std::vector<std::string>& words) const;
-  [[nodiscard]] std::vector<std::size_t> best(const std::vector<std::string>& words) const;
+  [[nodiscard]] std::vector<std::size_t> best(const std::vector<std::string>& words, bool* anyone = nullptr) const;
 
   std::vector<VocabularyEntry> entries_;
   Lexicon lexicon_;

@@ -25,6 +25,7 @@
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/modulation/tools.hpp"
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -70,7 +71,7 @@ class RuleBasedModulator final : public SyncModulator {
                                                   const Modulation& m) const;
   ToolDispatcher dispatcher_;
   std::string parsed_for_;
-  const SceneVocabulary* parsed_with_ = nullptr;
+  std::shared_ptr<const SceneVocabulary> parsed_with_;
   InstructionIntent intent_;
   int call_counter_ = 0;
 };

@@ -113,8 +113,9 @@ class Perception {
   /// has been given that no pedestrian set of the scene names.
   [[nodiscard]] const SceneVocabulary& vocabulary() const { return *vocabulary_; }
   [[nodiscard]] std::shared_ptr<const SceneVocabulary> sharedVocabulary() const { return vocabulary_; }
-  /// Adds to the vocabulary the people among `pedestrians` it does not name yet (segment()
-  /// does this with the people it is given).
+  /// Adds to the vocabulary the people among `pedestrians` it does not name yet. Call it
+  /// before the perception is used from another thread (segment() itself only adds the
+  /// people it is given for its own call, and changes nothing).
   void knowPeople(std::span<const PedestrianState> pedestrians);
 
  private:
