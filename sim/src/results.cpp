@@ -52,13 +52,21 @@ Json resultsJson(const Json& config, const Json& episodes, const std::vector<Sum
   return result;
 }
 
+// Millimetres, milliradians, mm/s and milliseconds: plenty for plots, replays and analysis,
+// and a quarter of the bytes of 17 significant digits. The metrics in results.json are
+// computed from the full-precision record, and the rounding is deterministic, so identical
+// runs still write identical files.
+namespace {
+double milli(double v) { return std::isfinite(v) ? std::round(v * 1000.0) / 1000.0 : v; }
+}  // namespace
+
 std::string trajectoryJsonl(const EpisodeRecord& rec) {
   std::string out;
   for (std::size_t k = 0; k < rec.t.size(); ++k) {
-    Json line{{"t", rec.t[k]}, {"x", rec.robot[k].position.x()}, {"y", rec.robot[k].position.y()}, {"yaw", rec.robot[k].yaw},
-              {"v", rec.linear_velocity[k]}};
+    Json line{{"t", milli(rec.t[k])}, {"x", milli(rec.robot[k].position.x())}, {"y", milli(rec.robot[k].position.y())},
+              {"yaw", milli(rec.robot[k].yaw)}, {"v", milli(rec.linear_velocity[k])}};
     Json people = Json::object();
-    for (const PersonTrack& p : rec.people) people[p.name] = {p.positions[k].x(), p.positions[k].y()};
+    for (const PersonTrack& p : rec.people) people[p.name] = {milli(p.positions[k].x()), milli(p.positions[k].y())};
     line["people"] = people;
     out += line.dump() + "\n";
   }
