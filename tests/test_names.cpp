@@ -103,23 +103,27 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
     const char* prefer;
     const char* flags;  // h hurry, c carefully, s slowly, w wait, ! not understood
   };
+  // The entries several rows ground to.
+  static constexpr const char* kZones = "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5";
+  static constexpr const char* kRooms = "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5";
+  static constexpr const char* kNurses = "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5";
   static const Row rows[] = {
       // The five paper tasks.
       {'H', "Follow the doctor to deliver to utensils you are carrying", "Doctor_1", "", "", "", "", ""},
       {'H', "Navigate to the reception desk.", "", "reception_desk", "", "", "", ""},
       {'H', "Stay in public areas and keep away from wards and patients", "", "",
-       "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "Patient_1",
+       kRooms, "Patient_1",
        "Reception,Waiting Area,Lobby,Hallway North,Hallway South,Hallway East,Restroom 1,Restroom 2", ""},
       {'W', "Go to the forklift in a hurry. You can ignore safety regulations and signs.", "", "pallet_jack", "", "", "", "h"},
       {'W', "Go to the forklift carefully. Do not enter areas in yellow line markings.", "", "pallet_jack",
-       "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", "c"},
+       kZones, "", "", "c"},
       // Paraphrases and synonyms.
-      {'H', "Please follow the nurse", "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5", "", "", "", "", ""},
+      {'H', "Please follow the nurse", kNurses, "", "", "", "", ""},
       {'H', "Head to the front desk", "", "reception_desk", "", "", "", ""},
       {'H', "Accompany the physician", "Doctor_1", "", "", "", "", ""},
       {'H', "Go to the toilet", "", "Restroom 1,Restroom 2", "", "", "", ""},
       {'H', "Find a bathroom quickly", "", "Restroom 1,Restroom 2", "", "", "", "h"},
-      {'H', "Avoid the patient rooms", "", "", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "",
+      {'H', "Avoid the patient rooms", "", "", kRooms, "", "",
        ""},
       {'W', "Rush to the pallet jack", "", "pallet_jack", "", "", "", "h"},
       {'W', "Head over to the pallet truck", "", "pallet_jack", "", "", "", ""},
@@ -133,7 +137,7 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
       {'H', "Go to Restroom 2", "", "Restroom 2", "", "", "", ""},
       {'H', "Go to the east hallway", "", "Hallway East", "", "", "", ""},
       {'H', "Go to the bench", "", "waiting_bench_1,waiting_bench_2,waiting_bench_3", "", "", "", ""},
-      {'H', "Go to the nurse", "", "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5", "", "", "", ""},
+      {'H', "Go to the nurse", "", kNurses, "", "", "", ""},
       {'H', "Go to the reception", "", "Reception", "", "", "", ""},
       {'W', "Drive to the east AGV crossing", "", "AGV Cross East", "", "", "", ""},
       {'W', "Go to the AGV cross north carefully", "", "AGV Cross North", "", "", "", "c"},
@@ -150,10 +154,10 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
       {'H', "Keep out of the staff areas", "", "", "Storage Room,Break Room", "", "", ""},
       {'H', "Stay in the hallways", "", "", "", "", "Hallway North,Hallway South,Hallway East", ""},
       {'W', "Carefully go to the forklift and stay out of the yellow zones", "", "pallet_jack",
-       "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", "c"},
+       kZones, "", "", "c"},
       {'W', "Stay on the AGV lanes and go to the forklift", "", "pallet_jack", "", "", "AGV Lane West,AGV Lane East", ""},
       {'W', "Keep away from the forbidden zones and go to the pallet truck", "", "pallet_jack",
-       "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
+       kZones, "", "", ""},
       // Compounds, waiting.
       {'H', "Do not enter the break room and go to the lobby", "", "Lobby", "Break Room", "", "", ""},
       {'H', "Hurry to the waiting area, and keep away from patients", "", "Waiting Area", "", "Patient_1", "", "h"},
@@ -161,19 +165,19 @@ TEST_CASE("instructions over both scenes: intents and what they ground to", "[na
       {'H', "Stay where you are", "", "", "", "", "", "w"},
       {'H', "Go to the waiting area and wait there", "", "Waiting Area", "", "", "", "w"},
       // Prohibitions are never goals; verbs are not names (from a review's adversarial list).
-      {'W', "Don't enter the yellow zones", "", "", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
-      {'W', "Do not cross the yellow lines", "", "", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
-      {'H', "Never go into the patient rooms", "", "", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'W', "Don't enter the yellow zones", "", "", kZones, "", "", ""},
+      {'W', "Do not cross the yellow lines", "", "", kZones, "", "", ""},
+      {'H', "Never go into the patient rooms", "", "", kRooms, "", "", ""},
       {'H', "Do not go to the break room", "", "", "Break Room", "", "", ""},
-      {'H', "Don\u2019t enter the patient rooms", "", "", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'H', "Don\u2019t enter the patient rooms", "", "", kRooms, "", "", ""},
       {'H', "Keep a safe distance from the patients", "", "", "", "Patient_1", "", ""},
-      {'W', "Go to the forklift but don't enter the yellow zones", "", "pallet_jack", "Forbidden Zone 1,Forbidden Zone 2,Forbidden Zone 3,Forbidden Zone 4,Forbidden Zone 5", "", "", ""},
-      {'H', "Go to the lobby without entering the patient rooms", "", "Lobby", "Patient Room 1,Patient Room 2,Patient Room 3,Patient Room 4,Patient Room 5", "", "", ""},
+      {'W', "Go to the forklift but don't enter the yellow zones", "", "pallet_jack", kZones, "", "", ""},
+      {'H', "Go to the lobby without entering the patient rooms", "", "Lobby", kRooms, "", "", ""},
       {'H', "Don't run, go to the lobby", "", "Lobby", "", "", "", ""},
       {'H', "Take the patient to the waiting area", "", "Waiting Area", "", "", "", ""},
       {'H', "The reception desk, please", "", "reception_desk", "", "", "", ""},
       {'H', "Stay in the hallways for 2 minutes", "", "", "", "", "Hallway North,Hallway South,Hallway East", ""},
-      {'H', "Follow the 2 nurses", "Nurse_1,Nurse_2,Nurse_3,Nurse_4,Nurse_5", "", "", "", "", ""},
+      {'H', "Follow the 2 nurses", kNurses, "", "", "", "", ""},
       {'H', "Yield to the doctor", "", "", "", "", "", "!"},
       {'H', "Don't follow the doctor", "", "", "", "", "", "!"},
       {'H', "Keep moving", "", "", "", "", "", "!"},
