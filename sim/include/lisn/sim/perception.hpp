@@ -109,8 +109,8 @@ class Perception {
   PointAnswer point(const CameraFrame& frame, std::span<const PedestrianState> pedestrians,
                     std::span<const DynamicObjectState> objects, std::string_view text);
 
-  /// What the scene calls its things (lisn/sim/scene_vocabulary.hpp), and the people segment()
-  /// has been given that no pedestrian set of the scene names.
+  /// What the scene calls its things (lisn/sim/scene_vocabulary.hpp), with the people
+  /// knowPeople() added that no pedestrian set of the scene names.
   [[nodiscard]] const SceneVocabulary& vocabulary() const { return *vocabulary_; }
   [[nodiscard]] std::shared_ptr<const SceneVocabulary> sharedVocabulary() const { return vocabulary_; }
   /// Adds to the vocabulary the people among `pedestrians` it does not name yet. Call it
