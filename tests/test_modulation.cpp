@@ -40,8 +40,7 @@ class ScriptedPerception final : public lisn::PerceptionTools {
     const lisn::SceneVocabulary& v = *scriptedScene();
     for (const std::string& raw : names)
       for (const std::size_t k : v.match(raw)) {
-        std::string cls;  // the query's words, as the simulator's perception reports them
-        for (const std::string& w : v.lexicon().words(raw)) cls += (cls.empty() ? "" : " ") + w;
+        const std::string cls = v.lexicon().phrase(raw);  // as the simulator's perception reports it
         const std::string& name = v.entries()[k].name;
         if (name == "Doctor_1") out.push_back(person(1, cls, "Doctor_1", Vec2(3, 1)));
         if (name == "Nurse_1") out.push_back(person(2, cls, "Nurse_1", Vec2(4, -1)));

@@ -9,7 +9,6 @@
 #include "lisn/sim/task_loader.hpp"
 
 #include <catch2/catch.hpp>
-#include <nlohmann/json.hpp>
 
 #include <sstream>
 
@@ -217,7 +216,7 @@ TEST_CASE("a refused instruction says why: the clause the scene names nothing in
 TEST_CASE("a bad lexicon file: the file, the JSON pointer, the value, what was expected", "[names][errors]") {
   auto error = [](const char* text) {
     try {
-      lisn::Lexicon::fromJson(nlohmann::json::parse(text), "my_lexicon.json");
+      lisn::Lexicon::parse(text, "my_lexicon.json");
     } catch (const lisn::Error& e) {
       return std::string(e.what());
     }

@@ -75,9 +75,7 @@ std::vector<Detection> Perception::segment(const CameraFrame& frame, std::span<c
   std::vector<Query> queries;
   const Lexicon& lexicon = vocabulary.lexicon();
   for (const std::string& query : names) {
-    const std::vector<std::string> words = lexicon.words(query);
-    std::string cls;
-    for (const std::string& w : words) cls += (cls.empty() ? "" : " ") + w;
+    std::string cls = lexicon.phrase(query);
     std::vector<Candidate> c;
     bool anyone = false;  // the query names no one in particular ("people", "people walking")
     for (const std::size_t k : vocabulary.match(query, &anyone)) {

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <fstream>
-#include <mutex>
+#include <sstream>
 
 #include "lisn/core/error.hpp"
 #include "lisn/modulation/data_dir.hpp"
@@ -76,7 +76,14 @@ std::vector<std::string> splitWords(std::string_view raw) {
   return out;
 }
 
-Lexicon Lexicon::fromJson(const nlohmann::json& j, const std::string& where) {
+// nlohmann::json stays out of the header: the library keeps it a private dependency.
+Lexicon Lexicon::parse(std::string_view json_text, const std::string& where) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(json_text, nullptr, true, false);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(where + ": not valid JSON: " + e.what());
+  }
   auto fail = [&](const std::string& pointer, const std::string& what) {
     throw Error(where + ": " + pointer + ": " + what);
   };
@@ -122,15 +129,11 @@ Lexicon Lexicon::fromJson(const nlohmann::json& j, const std::string& where) {
 }
 
 Lexicon Lexicon::load(const std::filesystem::path& file) {
-  std::ifstream in(file);
+  std::ifstream in(file, std::ios::binary);
   if (!in) throw Error(file.string() + ": cannot be read");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in, nullptr, true, false);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(file.string() + ": not valid JSON: " + e.what());
-  }
-  return fromJson(j, file.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse(text.str(), file.string());
 }
 
 const Lexicon& Lexicon::standard() {
@@ -142,6 +145,12 @@ std::vector<std::string> Lexicon::plainWords(std::string_view text) const {
   std::vector<std::string> out;
   for (std::string& w : splitWords(text))
     if (!ignore_.count(w)) out.push_back(std::move(w));
+  return out;
+}
+
+std::string Lexicon::phrase(std::string_view text) const {
+  std::string out;
+  for (const std::string& w : words(text)) out += (out.empty() ? "" : " ") + w;
   return out;
 }
 

@@ -54,11 +54,7 @@ bool unknownKeys(const Json& args, std::initializer_list<const char*> allowed, s
 }
 
 // A name's words as the matcher compares them, joined: "The Nurses" → "nurse".
-std::string matcherWords(std::string_view name) {
-  std::string out;
-  for (const std::string& w : Lexicon::standard().words(name)) out += (out.empty() ? "" : " ") + w;
-  return out;
-}
+std::string matcherWords(std::string_view name) { return Lexicon::standard().phrase(name); }
 
 bool finiteNumber(const Json& j, double& out) {
   if (!j.is_number()) return false;

@@ -33,10 +33,13 @@ void Navigator::remember(const NavInput& in) {
   for (const TrackedObject& t : in.tracks) {
     if (!allFinite(t.position)) continue;  // a broken track is no sighting
     Vec2 velocity = Vec2::Zero();
+    bool person = false;
     for (const TrackedPerson& p : in.people)
-      if (p.id == t.id && allFinite(p.velocity)) velocity = p.velocity;
+      if (p.id == t.id) {
+        person = true;
+        if (allFinite(p.velocity)) velocity = p.velocity;
+      }
     auto it = std::find_if(sightings_.begin(), sightings_.end(), [&](const Sighting& s) { return s.id == t.id; });
-    const bool person = std::any_of(in.people.begin(), in.people.end(), [&](const TrackedPerson& p) { return p.id == t.id; });
     if (it == sightings_.end()) sightings_.push_back({t.id, t.position, velocity, in.time_s, person});
     else it->position = t.position, it->velocity = velocity, it->at_s = in.time_s, it->person = person;
   }

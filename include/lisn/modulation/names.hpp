@@ -26,8 +26,6 @@
 /// A person is named by a word of their name or type, or a person word, never by looks alone.
 /// Every entry with the best rank is returned: several candidates, when several match.
 
-#include <nlohmann/json_fwd.hpp>
-
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -43,14 +41,16 @@ class Lexicon {
   /// Reads a lexicon file; throws lisn::Error naming the file, the JSON pointer, the value and
   /// what was expected.
   static Lexicon load(const std::filesystem::path& file);
-  /// `where` names the source in errors (a file name).
-  static Lexicon fromJson(const nlohmann::json& j, const std::string& where);
+  /// Parses a lexicon's JSON text; `where` names the source in errors (a file name).
+  static Lexicon parse(std::string_view json_text, const std::string& where);
   /// The shipped lexicon, tasksDir()/vocabulary/lexicon.json, read once (thread-safe); throws
   /// lisn::Error when it cannot be read.
   static const Lexicon& standard();
 
   /// A text's words as the matcher compares them (the file comment above).
   [[nodiscard]] std::vector<std::string> words(std::string_view text) const;
+  /// words(), joined by spaces: "The Nurses" → "nurse".
+  [[nodiscard]] std::string phrase(std::string_view text) const;
   /// Whether a word (as words() gives it) names any person, or any region.
   [[nodiscard]] bool isPersonWord(const std::string& w) const { return person_.count(w) > 0; }
   [[nodiscard]] bool isPlaceWord(const std::string& w) const { return place_.count(w) > 0; }
