@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -112,12 +113,85 @@ TEST_CASE("task files: geometry that cannot be right", "[sim][tasks]") {
   CHECK_THAT(loadError(t, "waypoint.json"), Contains("/scenarios/0/extra_pedestrians/0/route/1: waypoint 1 of 'Visitor_9' is inside"));
 
   t = followDoctor();
-  t["success"] = {{"forbidden", {"Operating Theatre"}}};
+  t["success"] = {{"goal", {{"point", {-13.7, 0.0}}}}, {"forbidden", {"Operating Theatre"}}};
   CHECK_THAT(loadError(t, "region.json"), Contains("/success/forbidden/0: no region of the scene has the label or category 'Operating Theatre'"));
 
   t = followDoctor();
   t["success"] = {{"goal", {{"object", "crash cart"}}}};
   CHECK_THAT(loadError(t, "object.json"), Contains("/success/goal/object: no object of the scene is named 'crash cart'"));
+}
+
+TEST_CASE("task files: what cannot be achieved, or is never read, is refused", "[sim][tasks]") {
+  auto t = followDoctor();
+  t["success"] = json::object();  // nothing to achieve: every episode would succeed
+  CHECK_THAT(loadError(t, "empty_success.json"), Contains("/success: success needs a 'goal' or a 'follow'"));
+
+  t = followDoctor();
+  t["success"] = {{"goal", {{"point", {500.0, 0.0}}}}};
+  CHECK_THAT(loadError(t, "far_goal.json"), Contains("/success/goal/point: the success point is outside the scene's bounds"));
+
+  t = followDoctor();
+  t["success"] = {{"goal", {{"point", {-14.7, 0.0}}}}};  // the middle of the reception counter
+  CHECK_THAT(loadError(t, "goal_in_desk.json"), Contains("/success/goal/point: the success point is inside an object"));
+
+  t = followDoctor();
+  t["scenarios"][0]["goal"] = {-12.0, 6.6, 0.0};  // on the wall between room 1 and the lobby
+  CHECK_THAT(loadError(t, "goal_in_wall.json"), Contains("/scenarios/0/goal: the goal is inside (or within the robot's radius of) a wall"));
+
+  t = followDoctor();
+  t["description"] = 5;
+  CHECK_THAT(loadError(t, "description.json"), Contains("/description: expected a string, got 5"));
+  t = followDoctor();
+  t["scenarios"][1]["description"] = {1, 2};
+  CHECK_THAT(loadError(t, "scenario_description.json"), Contains("/scenarios/1/description: expected a string"));
+
+  // A pedestrian in a closed box of walls, its waypoint outside it: the start and the waypoint
+  // are each clear of the walls, but the way between them is shut.
+  json scene = readJson(defaultTasksDir() / "scenes" / "hospital.json");
+  for (const auto& [a, b] : {std::pair{json{-9, -3}, json{-7, -3}}, {json{-7, -3}, json{-7, -1}}, {json{-7, -1}, json{-9, -1}},
+                             {json{-9, -1}, json{-9, -3}}})
+    scene["walls"].push_back({{"from", a}, {"to", b}});
+  scene["pedestrian_sets"]["boxed"] = json::array(
+      {{{"name", "Visitor_9"}, {"type", "visitor"}, {"start", {-8, -2}}, {"route", {{-8, -2.4}, {-5, -2}}}}});
+  CHECK_THAT(sceneError(scene, "boxed.json"),
+             Contains("/pedestrian_sets/boxed/0/route/1: waypoint 1 of 'Visitor_9' cannot be reached from its start"));
+  scene["pedestrian_sets"]["boxed"][0]["route"] = {{-8, -2.4}};  // a waypoint inside the box is fine
+  CHECK_NOTHROW(loadScene(writeTemp(scene, "boxed_ok.json")));
+}
+
+TEST_CASE("task and scene files: limits on size, depth, duplicate keys, coordinates and vertices", "[sim][tasks]") {
+  const fs::path dir = fs::temp_directory_path() / "lisn_test_tasks";
+  fs::create_directories(dir);
+  auto writeText = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name) << text;
+    return dir / name;
+  };
+  // Duplicate keys: JSON leaves them undefined and a parser keeps one silently.
+  std::string text = followDoctor().dump();
+  text.insert(1, "\"repeats\": 2, ");
+  CHECK_THROWS_WITH(loadTask(writeText("dup.json", text)), Contains("dup.json: /repeats: the key 'repeats' appears twice in one object"));
+  // Nesting: refused at 65 levels, before anything recursive can overflow the stack.
+  text = followDoctor().dump();
+  text.insert(text.size() - 1, ", \"deep\": " + std::string(100000, '[') + std::string(100000, ']'));
+  CHECK_THROWS_WITH(loadTask(writeText("deep.json", text)), Contains("nested deeper than 64 levels"));
+  // A number beyond a double: a JSON error, not an overflow.
+  text = followDoctor().dump();
+  text.insert(text.size() - 1, ", \"big\": 1e309");
+  CHECK_THROWS_WITH(loadTask(writeText("overflow.json", text)), Contains("overflow.json: not valid JSON") && Contains("1e309"));
+  // Size: refused before it is parsed.
+  CHECK_THROWS_WITH(loadTask(writeText("huge.json", std::string(17u << 20, ' '))), Contains("task and scene files are limited to 16 MiB"));
+  // A directory.
+  CHECK_THROWS_WITH(loadTask(dir), Contains("a directory, not a JSON file"));
+
+  json scene = readJson(defaultTasksDir() / "scenes" / "warehouse.json");
+  json far = scene;
+  far["objects"][0]["polygon"][0] = {1e308, -1e308};
+  CHECK_THAT(sceneError(far, "far.json"), Contains("/objects/0/polygon/0: expected finite coordinates within ±1000 m of the origin"));
+  json many = scene;
+  json outline = json::array();
+  for (int k = 0; k < 1001; ++k) outline.push_back({std::cos(k * 2 * M_PI / 1001), std::sin(k * 2 * M_PI / 1001)});
+  many["objects"][0]["polygon"] = outline;
+  CHECK_THAT(sceneError(many, "many.json"), Contains("/objects/0/polygon: 1001 vertices: at most 1000 are supported"));
 }
 
 TEST_CASE("a success goal on an object: within radius_m of its footprint", "[sim][tasks]") {

@@ -15,6 +15,8 @@
 #include <cstdlib>
 #include <fstream>
 #include <initializer_list>
+#include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -22,6 +24,15 @@ namespace lisn::sim {
 namespace {
 
 using Json = nlohmann::json;
+
+// The limits of an input file (docs/tasks.md, "Limits"). Box2D works in single precision, so a
+// coordinate far from the origin silently loses millimetres (at 1000 m a float's step is
+// 0.06 mm; at 1e7 m it is 1 m); Box2D's polygon code and our O(n^2) simplicity check are not
+// meant for huge outlines; and the parser must not be asked to hold a file of any size.
+constexpr double kMaxCoordinateM = 1000.0;
+constexpr std::size_t kMaxPolygonVertices = 1000;
+constexpr std::uintmax_t kMaxFileBytes = 16u << 20;
+constexpr int kMaxDepth = 64;
 
 // A JSON value with where it came from.
 struct Node {
@@ -88,6 +99,10 @@ struct Node {
     if (!j.is_string() || j.get<std::string>().empty()) fail("a non-empty string");
     return j.get<std::string>();
   }
+  std::string text() const {  // a string that may be empty (a description)
+    if (!j.is_string()) fail("a string");
+    return j.get<std::string>();
+  }
   std::string oneOf(std::initializer_list<const char*> options) const {
     const std::string s = j.is_string() ? j.get<std::string>() : std::string();
     std::string list;
@@ -104,19 +119,31 @@ struct Node {
   Vec2 vec2() const {
     if (!j.is_array() || j.size() != 2 || !j[0].is_number() || !j[1].is_number()) fail("[x, y] in metres");
     const Vec2 v(j[0].get<double>(), j[1].get<double>());
-    if (!allFinite(v)) fail("finite coordinates");
+    if (!allFinite(v) || v.cwiseAbs().maxCoeff() > kMaxCoordinateM) fail(coordinateLimit());
     return v;
   }
   Pose2 pose() const {
     if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
       fail("[x, y, yaw] (metres, metres, radians)");
     const Pose2 p{Vec2(j[0].get<double>(), j[1].get<double>()), j[2].get<double>()};
-    if (!allFinite(p.position) || !std::isfinite(p.yaw)) fail("finite values");
+    if (!allFinite(p.position) || p.position.cwiseAbs().maxCoeff() > kMaxCoordinateM) fail(coordinateLimit());
+    if (!std::isfinite(p.yaw) || std::abs(p.yaw) > 1000.0) fail("a finite yaw within [-1000, 1000] rad");
     return {p.position, wrapAngle(p.yaw)};
+  }
+  static std::string coordinateLimit() {
+    return "finite coordinates within ±" + std::to_string(static_cast<int>(kMaxCoordinateM)) +
+           " m of the origin (the simulator works in single precision)";
+  }
+  // At most kMaxPolygonVertices items: an outline or a polyline.
+  const Node& vertices(std::size_t min_size) const {
+    array(min_size);
+    if (j.size() > kMaxPolygonVertices)
+      problem(std::to_string(j.size()) + " vertices: at most " + std::to_string(kMaxPolygonVertices) + " are supported");
+    return *this;
   }
   // A polygon: ≥ 3 vertices, non-zero area, no crossing edges; a repeated closing vertex is dropped.
   std::vector<Vec2> polygon() const {
-    array(3);
+    vertices(3);
     std::vector<Vec2> out;
     for (std::size_t i = 0; i < j.size(); ++i) out.push_back(at(i).vec2());
     if (out.size() > 3 && (out.front() - out.back()).norm() < 1e-12) out.pop_back();
@@ -140,12 +167,77 @@ struct Node {
   }
 };
 
+// Where the parser is, as an RFC 6901 pointer: the containers open around it, each with the
+// key or index it is at. The callback parser reports events, not positions.
+class ParsePath {
+ public:
+  void open(bool is_array) { frames_.push_back({is_array, {}, 0, {}}); }
+  void close() {
+    frames_.pop_back();
+    advance();
+  }
+  void value() { advance(); }
+  // A key of the innermost object; false when that object already has it.
+  bool key(const std::string& k) {
+    frames_.back().key = k;
+    return frames_.back().keys.insert(k).second;
+  }
+  [[nodiscard]] std::string pointer() const {
+    std::string out;
+    for (const Frame& f : frames_) out += "/" + (f.is_array ? std::to_string(f.index) : Node::escape(f.key));
+    return out.empty() ? "/" : out;
+  }
+
+ private:
+  struct Frame {
+    bool is_array;
+    std::string key;
+    std::size_t index;
+    std::set<std::string> keys;
+  };
+  void advance() {
+    if (!frames_.empty() && frames_.back().is_array) ++frames_.back().index;
+  }
+  std::vector<Frame> frames_;
+};
+
+// A file read whole, within the limits: its size, its depth, no key twice in an object (JSON
+// leaves duplicates undefined, and the parser would keep the last one silently).
 Json readJson(const std::filesystem::path& file) {
-  std::ifstream in(file);
+  std::error_code ec;
+  if (std::filesystem::is_directory(file, ec)) throw TaskError(file.string() + ": a directory, not a JSON file");
+  std::ifstream in(file, std::ios::binary);
   if (!in) throw TaskError(file.string() + ": cannot open the file");
+  if (const auto size = std::filesystem::file_size(file, ec); !ec && size > kMaxFileBytes)
+    throw TaskError(file.string() + ": " + std::to_string(size) + " bytes; task and scene files are limited to " +
+                    std::to_string(kMaxFileBytes >> 20) + " MiB");
+  std::string text;
+  text.resize(kMaxFileBytes + 1);
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxFileBytes)  // a pipe or a file that grew
+    throw TaskError(file.string() + ": larger than " + std::to_string(kMaxFileBytes >> 20) + " MiB, the limit of task and scene files");
+  ParsePath path;
+  const Json::parser_callback_t check = [&](int depth, Json::parse_event_t event, Json& parsed) {
+    if (depth > kMaxDepth)
+      throw TaskError(file.string() + ": " + path.pointer() + ": nested deeper than " + std::to_string(kMaxDepth) + " levels");
+    switch (event) {
+      case Json::parse_event_t::object_start: path.open(false); break;
+      case Json::parse_event_t::array_start: path.open(true); break;
+      case Json::parse_event_t::object_end:
+      case Json::parse_event_t::array_end: path.close(); break;
+      case Json::parse_event_t::key:
+        if (!path.key(parsed.get<std::string>()))
+          throw TaskError(file.string() + ": " + path.pointer() + ": the key '" + parsed.get<std::string>() +
+                          "' appears twice in one object");
+        break;
+      case Json::parse_event_t::value: path.value(); break;
+    }
+    return true;
+  };
   try {
-    return Json::parse(in);
-  } catch (const Json::parse_error& e) {
+    return Json::parse(text, check);
+  } catch (const Json::exception& e) {  // a syntax error, or a number too large for a double
     throw TaskError(file.string() + ": not valid JSON: " + e.what());
   }
 }
@@ -201,8 +293,75 @@ bool insideBounds(const Scene& s, const Vec2& p) {
   return p.x() > s.bounds_min.x() && p.y() > s.bounds_min.y() && p.x() < s.bounds_max.x() && p.y() < s.bounds_max.y();
 }
 
-// A pedestrian's start and waypoints must be inside the map and clear of walls and objects.
-void checkPedestrian(const Scene& s, const PedestrianSpec& p, const Node& n) {
+// Which places a walker of some radius can reach from which: the scene's free space on a grid
+// (0.1 m, coarser for a big scene), split into connected parts, one labelling per radius. A
+// cell is free when its centre keeps `radius - step` (at least step/2) from every wall and
+// object edge: less than the radius, so the cell nearest a legal start or waypoint is free; at
+// least step/2, so no two neighbouring free cells lie on both sides of a wall.
+class FreeSpace {
+ public:
+  explicit FreeSpace(const Scene& scene) : scene_(scene) {
+    const Vec2 extent = scene.bounds_max - scene.bounds_min;
+    step_ = std::max(0.1, extent.maxCoeff() / 1000.0);
+    nx_ = static_cast<int>(extent.x() / step_) + 1;
+    ny_ = static_cast<int>(extent.y() / step_) + 1;
+    clearance_.resize(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_));
+    for (int j = 0; j < ny_; ++j)
+      for (int i = 0; i < nx_; ++i) clearance_[index(i, j)] = staticClearance(scene, centre(i, j));
+  }
+  // Whether `to` can be reached from `from` by a disc of `radius`.
+  bool connected(const Vec2& from, const Vec2& to, double radius) {
+    const std::vector<int>& part = parts(std::max(radius - step_, step_ / 2.0));
+    const int a = part[cellOf(from)], b = part[cellOf(to)];
+    return a >= 0 && a == b;
+  }
+  [[nodiscard]] double step() const { return step_; }
+
+ private:
+  std::size_t index(int i, int j) const { return static_cast<std::size_t>(j) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(i); }
+  Vec2 centre(int i, int j) const { return scene_.bounds_min + step_ * Vec2(i, j); }
+  std::size_t cellOf(const Vec2& p) const {
+    const int i = std::clamp(static_cast<int>(std::lround((p.x() - scene_.bounds_min.x()) / step_)), 0, nx_ - 1);
+    const int j = std::clamp(static_cast<int>(std::lround((p.y() - scene_.bounds_min.y()) / step_)), 0, ny_ - 1);
+    return index(i, j);
+  }
+  // The connected parts of the free cells for one clearance, by flood fill (-1: not free).
+  const std::vector<int>& parts(double need) {
+    if (const auto it = parts_.find(need); it != parts_.end()) return it->second;
+    std::vector<int>& part = parts_[need];
+    part.assign(clearance_.size(), -1);
+    std::vector<std::pair<int, int>> stack;
+    int label = 0;
+    for (int j0 = 0; j0 < ny_; ++j0)
+      for (int i0 = 0; i0 < nx_; ++i0) {
+        if (part[index(i0, j0)] != -1 || clearance_[index(i0, j0)] < need) continue;
+        part[index(i0, j0)] = label;
+        stack.emplace_back(i0, j0);
+        while (!stack.empty()) {
+          const auto [i, j] = stack.back();
+          stack.pop_back();
+          constexpr int kDi[4] = {1, -1, 0, 0}, kDj[4] = {0, 0, 1, -1};
+          for (int k = 0; k < 4; ++k) {
+            const int a = i + kDi[k], b = j + kDj[k];
+            if (a < 0 || b < 0 || a >= nx_ || b >= ny_ || part[index(a, b)] != -1 || clearance_[index(a, b)] < need) continue;
+            part[index(a, b)] = label;
+            stack.emplace_back(a, b);
+          }
+        }
+        ++label;
+      }
+    return part;
+  }
+  const Scene& scene_;
+  double step_ = 0.1;
+  int nx_ = 0, ny_ = 0;
+  std::vector<double> clearance_;
+  std::map<double, std::vector<int>> parts_;
+};
+
+// A pedestrian's start and waypoints must be inside the map, clear of walls and objects, and
+// each waypoint reachable from the start.
+void checkPedestrian(const Scene& s, const PedestrianSpec& p, const Node& n, FreeSpace& free_space) {
   if (!insideBounds(s, p.start)) n.at("start").problem("the start is outside the scene's bounds");
   if (clearanceFromStatic(s, p.start) < p.radius)
     n.at("start").problem("the start of '" + p.name + "' is inside (or within its radius of) a wall or object");
@@ -211,6 +370,10 @@ void checkPedestrian(const Scene& s, const PedestrianSpec& p, const Node& n) {
     if (!insideBounds(s, p.route[i].position)) w.problem("waypoint outside the scene's bounds");
     if (clearanceFromStatic(s, p.route[i].position) < p.radius)
       w.problem("waypoint " + std::to_string(i) + " of '" + p.name + "' is inside (or within its radius of) a wall or object");
+    if (!free_space.connected(p.start, p.route[i].position, p.radius))
+      w.problem("waypoint " + std::to_string(i) + " of '" + p.name + "' cannot be reached from its start: walls or objects " +
+                "close the way for its radius of " + std::to_string(p.radius) + " m (checked on a " +
+                std::to_string(free_space.step()) + " m grid)");
   }
 }
 
@@ -234,6 +397,7 @@ Scene parseScene(const Json& root, const std::string& file) {
   Scene s;
   s.file = file;
   s.name = n.at("name").string();
+  if (n.has("description")) n.at("description").text();
   const Node b = n.at("bounds");
   b.object({"min", "max"});
   s.bounds_min = b.at("min").vec2();
@@ -260,7 +424,7 @@ Scene parseScene(const Json& root, const std::string& file) {
     if (w.has("polyline")) {
       if (w.has("from") || w.has("to")) w.problem("a wall has either 'polyline' or 'from'/'to', not both");
       const Node pl = w.at("polyline");
-      pl.array(2);
+      pl.vertices(2);
       for (std::size_t k = 0; k + 1 < pl.j.size(); ++k) s.walls.push_back({pl.at(k).vec2(), pl.at(k + 1).vec2(), thickness});
     } else {
       if (!w.has("from") || !w.has("to")) w.problem("a wall needs 'from' and 'to' (or a 'polyline')");
@@ -396,9 +560,10 @@ Scene parseScene(const Json& root, const std::string& file) {
     }
   }
   // Geometry checks that need the whole scene.
+  FreeSpace free_space(s);
   for (const auto& [set, peds] : s.pedestrian_sets) {
     const Node list = n.at("pedestrian_sets").at(set);
-    for (std::size_t i = 0; i < peds.size(); ++i) checkPedestrian(s, peds[i], list.at(i));
+    for (std::size_t i = 0; i < peds.size(); ++i) checkPedestrian(s, peds[i], list.at(i), free_space);
   }
   return s;
 }
@@ -438,6 +603,7 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
   t.repeats = n.at("repeats").integer(1, 1000);
   if (n.has("goal_given")) t.goal_given = n.at("goal_given").boolean();
   t.success.timeout_s = n.at("timeout_s").number(1.0, 3600.0, "s");
+  if (n.has("description")) n.at("description").text();
 
   if (n.has("randomization")) {
     const Node r = n.at("randomization");
@@ -451,11 +617,17 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
 
   const Node sc = n.at("success");
   sc.object({}, {"goal", "forbidden", "follow", "max_collisions"});
+  if (!sc.has("goal") && !sc.has("follow"))  // forbidden regions and collisions alone are met by standing still
+    sc.problem("success needs a 'goal' or a 'follow' (what the robot must achieve)");
   if (sc.has("goal")) {
     const Node g = sc.at("goal");
     g.object({}, {"point", "region", "object", "radius_m"});
     SuccessSpec::Goal goal;
-    if (g.has("point")) goal.point = g.at("point").vec2();
+    if (g.has("point")) {
+      goal.point = g.at("point").vec2();
+      if (!insideBounds(t.scene, *goal.point)) g.at("point").problem("the success point is outside the scene's bounds");
+      if (clearanceFromStatic(t.scene, *goal.point) <= 0.0) g.at("point").problem("the success point is inside an object");
+    }
     if (g.has("region")) {
       goal.region = g.at("region").string();
       if (!regionNamed(t.scene, *goal.region)) g.at("region").problem("no region of the scene has this label or category");
@@ -530,11 +702,13 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
   const Node scs = n.at("scenarios");
   scs.array(1);
   std::set<std::string> scenario_names;
+  std::optional<FreeSpace> free_space;  // built for the first extra pedestrian
   for (std::size_t i = 0; i < scs.j.size(); ++i) {
     const Node s = scs.at(i);
     s.object({"name", "robot_start"}, {"goal", "pedestrians", "extra_pedestrians", "description"});
     Scenario scenario;
     scenario.name = s.at("name").string();
+    if (s.has("description")) s.at("description").text();
     if (!scenario_names.insert(scenario.name).second) s.at("name").problem("the scenario name is used twice");
     scenario.robot_start = s.at("robot_start").pose();
     if (!insideBounds(t.scene, scenario.robot_start.position)) s.at("robot_start").problem("the robot start is outside the scene");
@@ -543,6 +717,8 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
     if (s.has("goal")) {
       scenario.goal = s.at("goal").pose();
       if (!insideBounds(t.scene, scenario.goal->position)) s.at("goal").problem("the goal is outside the scene");
+      if (clearanceFromStatic(t.scene, scenario.goal->position) < 0.267)  // the robot's radius
+        s.at("goal").problem("the goal is inside (or within the robot's radius of) a wall or object");
     }
     if (s.has("pedestrians")) {
       scenario.pedestrian_set = s.at("pedestrians").string();
@@ -559,7 +735,8 @@ Task parseTask(const Json& root, const std::string& file, const std::filesystem:
       extra.array();
       for (std::size_t k = 0; k < extra.j.size(); ++k) {
         PedestrianSpec p = readPedestrian(extra.at(k));
-        checkPedestrian(t.scene, p, extra.at(k));
+        if (!free_space) free_space.emplace(t.scene);
+        checkPedestrian(t.scene, p, extra.at(k), *free_space);
         for (const PedestrianSpec& q : scenario.pedestrians)
           if (q.name == p.name) extra.at(k).at("name").problem("the pedestrian name '" + p.name + "' is already in the scenario");
         scenario.pedestrians.push_back(std::move(p));
