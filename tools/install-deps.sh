@@ -13,6 +13,8 @@ packages=(
   libcpp-httplib-dev   # cpp-httplib 0.11.4: the VLM client and the fake server in tests
   libstb-dev           # stb_image_write (PNG, JPEG) and stb_truetype (text) for the renderer
   fonts-dejavu-core    # DejaVu Sans: the font of wall signs and labels
+  clang-14 libfuzzer-14-dev  # the fuzz targets (tests/fuzz/), built with libFuzzer
+  slurm-wlm munge      # a one-node Slurm for the scheduler test (tests/slurm_test.sh)
 )
 
 missing=()
