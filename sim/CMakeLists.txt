@@ -4,7 +4,7 @@
 # private: no public header includes them.
 add_library(lisn_sim STATIC
   src/world.cpp src/pedestrians.cpp src/lidar.cpp src/task_loader.cpp src/episode.cpp src/image.cpp src/camera.cpp
-  src/perception.cpp src/scene_vocabulary.cpp src/feasibility.cpp src/json_io.cpp src/plots.cpp src/bench_summary.cpp src/results.cpp src/bench_options.cpp
+  src/perception.cpp src/scene_vocabulary.cpp src/feasibility.cpp src/json_io.cpp src/plots.cpp src/bench_summary.cpp src/results.cpp src/run_journal.cpp src/bench_options.cpp
   src/bench_runner.cpp src/bench_main.cpp)
 add_library(lisn::sim ALIAS lisn_sim)
 set_target_properties(lisn_sim PROPERTIES EXPORT_NAME sim POSITION_INDEPENDENT_CODE ON)

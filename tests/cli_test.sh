@@ -91,6 +91,30 @@ interrupted_run() {  # interrupted_run SIGNAL
 }
 interrupted_run INT
 interrupted_run TERM
+check "SIGTERM marks results.json interrupted" grep -q '"interrupted": true' "$tmp/int_TERM/results.json"
+
+# --resume finishes the interrupted run: the same bytes as a run never interrupted.
+"$bench" --task public_area --method all --jobs 1 --out "$tmp/int_TERM" --resume >"$tmp/resume.out" 2>&1
+check "--resume says what it kept" grep -q -- "--resume: [0-9]* episodes already finished" "$tmp/resume.out"
+"$bench" --task public_area --method all --jobs 2 --out "$tmp/whole" >/dev/null 2>&1
+check "--resume: results.json identical to an uninterrupted run" cmp -s "$tmp/int_TERM/results.json" "$tmp/whole/results.json"
+check "--resume: trajectories identical to an uninterrupted run" diff -rq "$tmp/int_TERM/trajectories" "$tmp/whole/trajectories"
+expect_exit 2 "is of another run: its config" --task public_area --method sfm --jobs 1 --out "$tmp/int_TERM" --resume
+expect_exit 2 "--resume finishes the run in an --out directory" --task public_area --resume
+# A second signal exits at once (128 + the signal), with the finished episodes in the journal.
+# Two different signals: two of one kind sent together may arrive as one.
+"$bench" --task public_area --method all --jobs 1 --out "$tmp/twice_sig" >/dev/null 2>"$tmp/twice_sig.err" &
+pid=$!
+sleep 2; kill -INT "$pid"; kill -TERM "$pid"
+wait "$pid"
+code=$?
+check "a second signal exits at once with 128 + signal" bash -c "[ $code -eq 130 ] || [ $code -eq 143 ]"
+check "a second signal: it says so, and the journal has the finished episodes" bash -c \
+  "grep -q 'a second signal: exiting now' '$tmp/twice_sig.err' && grep -q '\"order\"' '$tmp/twice_sig/episodes.jsonl'"
+
+# A rerun into a used --out leaves none of the earlier run's files.
+"$bench" --task reception_desk --scenario 1 --repeats 1 --max-time 3 --out "$tmp/int_TERM" >"$tmp/rerun.out" 2>&1
+check "a rerun removes an earlier run's files" bash -c "[ \$(ls '$tmp/int_TERM/trajectories' | wc -l) -eq 2 ] && grep -q 'files an earlier run left' '$tmp/rerun.out'"
 
 # An --out that cannot be written is found before any episode runs.
 mkdir -p "$tmp/readonly" && touch "$tmp/readonly/file"
@@ -105,6 +129,11 @@ check "results.json identical for --jobs 1 and 2" cmp -s "$tmp/j1/results.json" 
 "$bench" merge "$tmp/s1" "$tmp/s2" --out "$tmp/merged" >/dev/null
 check "sharded then merged = unsharded" cmp -s "$tmp/j1/results.json" "$tmp/merged/results.json"
 expect_exit 2 "is in both" merge "$tmp/s1" "$tmp/s1" --out "$tmp/twice"
+expect_exit 3 "episodes of the run are in no part" merge "$tmp/s1" --out "$tmp/half"
+check "an incomplete merge is marked interrupted" grep -q '"interrupted": true' "$tmp/half/results.json"
+expect_exit 3 "int_INT was interrupted" merge "$tmp/int_INT" --out "$tmp/partial"
+sed -e 's/"config": {/"config": null, "was": {/' "$tmp/s1/results.json" > "$tmp/noconf.json"; mkdir -p "$tmp/noconf"; mv "$tmp/noconf.json" "$tmp/noconf/results.json"
+expect_exit 2 'expected an object with a "config" object' merge "$tmp/noconf" "$tmp/s2" --out "$tmp/bad2"
 expect_exit 2 "two tasks are named 'follow_doctor'" --task follow_doctor --task follow_doctor
 check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
 
@@ -128,6 +157,9 @@ check "vlm_nav replay is byte-identical" cmp -s "$tmp/nav_a/results.json" "$tmp/
 check "vlm_social_nav replay applies the hint" grep -q '"applied":"hint:(0.45,0)' "$tmp/social/trajectories/public_area_vlm_social_nav_s1_r0.slow_loop.jsonl"
 expect_exit 2 "--views writes into the --out directory" --task follow_doctor --views
 expect_exit 2 "cannot read the recording" --task follow_doctor --method vlm_nav --backend replay --replay "$tmp/none.jsonl" --jobs 1
+: > "$tmp/empty.jsonl"
+expect_exit 2 "holds no exchange" --task follow_doctor --method vlm_nav --backend replay --replay "$tmp/empty.jsonl" --jobs 1
+expect_exit 2 "--record /nonexistent-dir/r.jsonl: cannot create the file" --task follow_doctor --backend vlm --endpoint http://127.0.0.1:1/v1 --model m --record /nonexistent-dir/r.jsonl --jobs 1
 
 echo "$pass passed, $fails failed"
 [ "$fails" -eq 0 ]

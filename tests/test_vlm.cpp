@@ -11,6 +11,11 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
@@ -108,6 +113,50 @@ class FakeServer {
   std::mutex mu_;
   std::vector<Reply> script_;
   std::vector<std::string> requests_, auth_;
+};
+
+// A server that accepts a connection and then never completes its reply: silent (the request
+// is read by nobody), or dripping a header line a byte at a time, each byte well within any
+// read timeout, for ever. Raw sockets: httplib's server cannot stall its headers.
+class StallingServer {
+ public:
+  enum class Mode { kSilent, kDripHeaders };
+  explicit StallingServer(Mode mode) : mode_(mode) {
+    listener_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    addr.sin_port = 0;
+    REQUIRE(::bind(listener_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0);
+    REQUIRE(::listen(listener_, 8) == 0);
+    socklen_t len = sizeof addr;
+    ::getsockname(listener_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    thread_ = std::thread([this] { serve(); });
+  }
+  ~StallingServer() {
+    stop_ = true;
+    ::shutdown(listener_, SHUT_RDWR);
+    ::close(listener_);
+    thread_.join();
+  }
+  std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+
+ private:
+  void serve() {
+    const int c = ::accept(listener_, nullptr, nullptr);
+    if (c < 0) return;
+    const std::string headers = "HTTP/1.1 200 OK\r\nX-Slow: " + std::string(100000, 'a');
+    for (std::size_t k = 0; !stop_; ++k) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (mode_ == Mode::kDripHeaders && k < headers.size()) (void)!::send(c, headers.data() + k, 1, MSG_NOSIGNAL);
+    }
+    ::close(c);
+  }
+  Mode mode_;
+  int listener_ = -1, port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 lisn::VlmConfig config(const FakeServer& s) {
@@ -342,6 +391,145 @@ TEST_CASE("a reply of the wrong shape is a note, never a crash: the run goes on"
   }
 }
 
+TEST_CASE("a call is bounded as a whole: headers dripped for ever are cut at the deadline; a cancel cuts at once", "[vlm][hardening]") {
+  SECTION("headers a byte every 100 ms, each within the read timeout") {
+    StallingServer server(StallingServer::Mode::kDripHeaders);
+    lisn::VlmConfig cfg;
+    cfg.endpoint = server.endpoint();
+    cfg.model = "fake";
+    cfg.timeout_s = 1.0;
+    cfg.retries = 0;
+    lisn::VlmModulator vlm(cfg);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto reply = ask(vlm, observation());
+    REQUIRE(reply.modulation.notes.size() == 1);
+    CHECK_THAT(reply.modulation.notes[0], Contains("no complete reply within the 1 s timeout (the whole call)"));
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(8));  // no hang (loose: not a speed test)
+  }
+  SECTION("a silent server and a cancel: the call ends on the cancel, not its 60 s timeout") {
+    StallingServer server(StallingServer::Mode::kSilent);
+    std::atomic<bool> cancel{false};
+    lisn::VlmConfig cfg;
+    cfg.endpoint = server.endpoint();
+    cfg.model = "fake";
+    cfg.timeout_s = 60.0;
+    cfg.cancel = &cancel;
+    lisn::VlmModulator vlm(cfg);
+    vlm.request(observation());
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    cancel = true;
+    const auto reply = vlm.wait();
+    REQUIRE(reply);
+    REQUIRE(reply->modulation.notes.size() == 1);
+    CHECK_THAT(reply->modulation.notes[0], Contains("interrupted during the call"));
+    vlm.request(observation());  // no new call starts once cancelled
+    const auto next = vlm.wait();
+    REQUIRE(next);
+    CHECK_THAT(next->modulation.notes.at(0), Contains("interrupted: no call made"));
+  }
+  SECTION("a cancelled episode throws EpisodeCancelled instead of running on") {
+    StallingServer server(StallingServer::Mode::kSilent);
+    std::atomic<bool> cancel{false};
+    lisn::VlmConfig cfg;
+    cfg.endpoint = server.endpoint();
+    cfg.model = "fake";
+    cfg.timeout_s = 60.0;
+    cfg.cancel = &cancel;
+    lisn::VlmModulator vlm(cfg);
+    lisn::sim::EpisodeConfig ecfg;
+    ecfg.cancel = &cancel;
+    ecfg.max_time_s = 5.0;
+    std::thread ctrl_c([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      cancel = true;
+    });
+    CHECK_THROWS_AS(lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &vlm, ecfg), lisn::sim::EpisodeCancelled);
+    ctrl_c.join();
+  }
+}
+
+TEST_CASE("a server that echoes the key: the key is replaced before anything keeps the reply", "[vlm][hardening]") {
+  FakeServer server;
+  const auto record = freshRecording("lisn_test_vlm_echo");
+  auto cfg = config(server);
+  cfg.record_file = record.string();
+  server.script({{200, textReply(std::string("you sent Authorization: Bearer ") + kKey).dump()}});
+  lisn::VlmModulator vlm(cfg);
+  const auto reply = ask(vlm, observation());
+  CHECK(reply.modulation.text == "you sent Authorization: Bearer [api key]");
+  std::ifstream in(record);
+  std::stringstream all;
+  all << in.rdbuf();
+  CHECK(all.str().find(kKey) == std::string::npos);
+  CHECK(all.str().find("[api key]") != std::string::npos);
+}
+
+TEST_CASE("a recording that cannot be written stops the episode with an error naming it", "[vlm][hardening]") {
+  FakeServer server;
+  auto cfg = config(server);
+  cfg.record_file = "/nonexistent-dir/exchanges.jsonl";
+  lisn::VlmModulator vlm(cfg);
+  vlm.request(observation());
+  CHECK_THROWS_WITH(vlm.wait(), Contains("cannot append to the recording /nonexistent-dir/exchanges.jsonl"));
+}
+
+TEST_CASE("realtime clock: a model slower than the ask period still has its replies applied", "[vlm][hardening]") {
+  // Replies of 1.2 s against a request every 0.5 s: before, each new request dropped the reply
+  // in flight, and none was ever applied.
+  FakeServer server;
+  std::vector<FakeServer::Reply> slow;
+  for (int k = 0; k < 6; ++k)
+    slow.push_back({200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.5}}).dump(), std::nullopt, 1200});
+  server.script(slow);
+  lisn::VlmModulator vlm(config(server));
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.clock = lisn::sim::Clock::kRealtime;
+  ecfg.max_time_s = 3.0;
+  ecfg.modulation_period_s = 0.5;
+  ecfg.use_scenario_goal = true;
+  const auto r = lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &vlm, ecfg);
+  std::size_t applied = 0, replaced_notes = 0;
+  for (const auto& ev : r.modulations) {
+    applied += ev.summary == "max_lin_vel=0.5";
+    for (const auto& n : ev.notes) replaced_notes += n.find("replaced by newer ones before a call could start") != std::string::npos;
+  }
+  CHECK(applied >= 2);         // the first at ~1.2 s, the next at ~2.4 s (and the drain's)
+  CHECK(replaced_notes >= 1);  // the views between them were replaced, and said so
+}
+
+TEST_CASE("replay checks each request against the recorded one", "[vlm][hardening][determinism]") {
+  FakeServer server;
+  server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});
+  const auto record = freshRecording("lisn_test_vlm_digest");
+  auto cfg = config(server);
+  cfg.record_file = record.string();
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.max_time_s = 4.0;
+  ecfg.encode_view = true;
+  {
+    lisn::VlmModulator vlm(cfg);
+    lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &vlm, ecfg);
+  }
+  {  // the same run replays (the model name comes from the recording)
+    lisn::ReplayModulator replay(record.string());
+    CHECK_NOTHROW(lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &replay, ecfg));
+  }
+  {  // another task asks another request
+    lisn::ReplayModulator replay(record.string());
+    CHECK_THROWS_WITH(lisn::sim::runEpisode(lisn::sim::findTask("follow_doctor"), 0, 0, 0, &replay, ecfg),
+                      Contains("this run's request differs from the recorded one") && Contains("exchanges.jsonl:1"));
+  }
+  {  // a longer run asks more than was recorded
+    lisn::ReplayModulator replay(record.string());
+    ecfg.max_time_s = 25.0;
+    CHECK_THROWS_WITH(lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &replay, ecfg),
+                      Contains("the recording has no exchange left"));
+  }
+  const auto empty = freshRecording("lisn_test_vlm_empty");
+  std::ofstream(empty).flush();
+  CHECK_THROWS_WITH(lisn::ReplayModulator(empty.string()), Contains("holds no exchange"));
+}
+
 TEST_CASE("tool calls change the robot's motion; record, replay byte-identically; the key is nowhere", "[vlm][determinism]") {
   FakeServer server;
   server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});
@@ -400,7 +588,7 @@ TEST_CASE("realtime clock: the fast loop keeps driving while the model thinks", 
 
 TEST_CASE("realtime clock: a slow reply's tool calls still see its own request's view", "[vlm]") {
   // The model takes longer than the slow loop's period, so newer requests are made while it
-  // thinks (its reply is then dropped, as documented); the perception it calls meanwhile must
+  // thinks (they wait, the newest replacing the others); the perception it calls meanwhile must
   // still be its own request's (under ASan, a freed one is an error), and the episode waits
   // for it before its tools go.
   FakeServer server;

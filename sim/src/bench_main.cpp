@@ -28,9 +28,17 @@ int runMerge(const std::vector<std::string>& args) {
     }
   }
   if (dirs.empty() || !out) throw UsageError("usage: lisn_bench merge DIR... --out DIR");
-  const std::size_t n = mergeBenchOutputs(dirs, *out);
-  std::printf("merged %zu episodes from %zu directories into %s\n", n, dirs.size(), out->c_str());
-  return 0;
+  const MergeResult m = mergeBenchOutputs(dirs, *out);
+  std::printf("merged %zu of the run's %zu episodes from %zu directories into %s\n", m.episodes, m.run_episodes, dirs.size(),
+              out->c_str());
+  if (m.complete()) return 0;
+  for (const std::string& d : m.interrupted_parts)
+    std::fprintf(stderr, "lisn_bench merge: %s was interrupted (rerun it with --resume to finish it)\n", d.c_str());
+  if (m.episodes < m.run_episodes)
+    std::fprintf(stderr, "lisn_bench merge: %zu episodes of the run are in no part (a part missing, or interrupted)\n",
+                 m.run_episodes - m.episodes);
+  std::fprintf(stderr, "lisn_bench merge: incomplete: %s/results.json is marked \"interrupted\": true\n", out->c_str());
+  return 3;
 }
 
 // The --out directory exists (created if need be) and takes a file: checked before the run.
@@ -82,6 +90,10 @@ int run(const std::vector<std::string>& args) {
   const BenchTasks tasks = loadBenchTasks(o);
   if (o.check) return check(tasks);
   if (o.out) ensureWritable(*o.out);  // before any episode runs, not after all of them
+  if (o.record) {  // a recording holds one run: started empty, and writable before anything runs
+    std::ofstream start(*o.record, std::ios::trunc);
+    if (!start) throw UsageError("--record " + *o.record + ": cannot create the file");
+  }
   BenchRun run;
   try {
     run = runBench(o, tasks);

@@ -116,6 +116,7 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
       else o.latency[m] = parseDouble("--latency", v.substr(eq + 1), 0.0, 600.0);
     } else if (a == "--views") o.views = true;
     else if (a == "--check") o.check = true;
+    else if (a == "--resume") o.resume = true;
     else if (a == "--max-time") o.max_time = parseDouble(a, value(), 0.1, 3600.0);
     else throw UsageError("unknown argument '" + a + "' (see --help)");
   }
@@ -140,6 +141,7 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
     }
   }
   if (o.views && !o.out) throw UsageError("--views writes into the --out directory: add --out DIR");
+  if (o.resume && !o.out) throw UsageError("--resume finishes the run in an --out directory: add --out DIR");
   if (o.record) o.vlm.record_file = *o.record;
   return o;
 }
@@ -166,7 +168,7 @@ options:
   --model M         the model name                      e.g. --model gpt-4o
   --api-key-env VAR the environment variable with the API key (never printed or recorded)
                                                         e.g. --api-key-env OPENAI_API_KEY
-  --record FILE     append every vlm exchange to FILE (JSON Lines; needs --jobs 1)
+  --record FILE     write every vlm exchange to FILE (JSON Lines, started empty; needs --jobs 1)
   --replay FILE     serve a recording back (with --backend replay; needs --jobs 1)
   --protocol P      auto | tools | json (JSON in the reply text, for servers without tools)
   --fire-and-forget LISN's single round: perception results are not sent back
@@ -180,7 +182,11 @@ options:
   --jobs J          episodes in parallel (default: the number of cores) e.g. --jobs 2
   --shard i/n       run only the i-th of n interleaved parts (1-based)  e.g. --shard 1/4
   --out DIR         write results.json, summary.csv, timing.json, trajectories/ (the robot's and
-                    people's paths, and what the slow loop said and applied), plots/
+                    people's paths, and what the slow loop said and applied), plots/, and
+                    episodes.jsonl (each episode as it finishes). An earlier run's files there
+                    are removed first, unless --resume
+  --resume          keep the episodes an earlier run of the same flags finished in --out (after
+                    a kill, Ctrl-C or a scheduler's time limit) and run only the others
   --views           also write every slow-loop request's view, as the modulator got it (VLM-Nav's
                     numbered rays drawn), to DIR/views/<episode>/t<seconds>.jpg (needs --out)
   --latency M=S     the slow loop's latency for method M, seconds, or "model" for the measured
@@ -197,7 +203,10 @@ options:
   --list            the tasks, methods and backends
   --help            this text
 
-exit codes: 0 ok, 2 bad arguments or input, 3 runtime failure.
+Ctrl-C or SIGTERM: no episode starts, the ones running are abandoned, what finished is written
+(results.json marked "interrupted"), exit 3; a second one exits at once.
+
+exit codes: 0 ok, 2 bad arguments or input, 3 runtime failure, interrupted, or an incomplete merge.
 )";
 
 double BenchOptions::latencyOf(const std::string& method) const {

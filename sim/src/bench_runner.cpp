@@ -5,6 +5,9 @@
 #include "lisn/nav/methods.hpp"
 #include "lisn/sim/bench.hpp"
 #include "lisn/sim/task_loader.hpp"
+#include "bench_files.hpp"
+#include "bench_summary.hpp"
+#include "run_journal.hpp"
 
 #include <unistd.h>
 
@@ -20,8 +23,19 @@
 namespace lisn::sim {
 namespace {
 
+// Set by the first SIGINT or SIGTERM: no episode starts, the ones running stop (their
+// EpisodeConfig::cancel and VlmConfig::cancel point here). A second signal ends the process:
+// what finished is in the journal already.
 std::atomic<bool> g_interrupted{false};
-extern "C" void onSigint(int) { g_interrupted = true; }
+std::atomic<int> g_signals{0};
+extern "C" void onSignal(int sig) {
+  g_interrupted = true;
+  if (g_signals.fetch_add(1) > 0) {
+    static const char msg[] = "\nlisn_bench: a second signal: exiting now (finished episodes are in the --out journal; --resume goes on)\n";
+    (void)!write(STDERR_FILENO, msg, sizeof msg - 1);
+    _exit(128 + sig);
+  }
+}
 
 }  // namespace
 
@@ -76,10 +90,12 @@ EpisodeResult runBenchJob(const BenchJob& j, const BenchOptions& o) {
   cfg.latency.seconds = o.latencyOf(j.method);
   cfg.modulation_period_s = method.modulation_period_s;
   if (method.handed_goal) cfg.use_scenario_goal = true;
+  cfg.cancel = &g_interrupted;
   std::unique_ptr<Modulator> modulator;
   if (method.hasSlowLoop()) {
     ModulatorBackend backend{.name = o.backend, .vlm = o.vlm, .recording = o.recording};
     backend.vlm.vlm_nav = cfg.vlm_nav_candidates;
+    backend.vlm.cancel = &g_interrupted;
     modulator = method.make_modulator(backend);
     if (o.backend != "rules") {  // a model reads the view; its latency may be the measured one
       cfg.encode_view = true;
@@ -93,16 +109,24 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
   BenchRun run;
   run.jobs = benchJobs(o, tasks);
   run.done.resize(run.jobs.size());
+  run.resumed.resize(run.jobs.size());
+  std::optional<RunJournal> journal;
+  if (o.out) {
+    journal.emplace(*o.out, o, run.jobs.size(), run.jobs);
+    for (const auto& [order, row] : journal->finished()) run.resumed[order] = row;
+    if (!journal->summary().empty()) std::fprintf(stderr, "lisn_bench: %s\n", journal->summary().c_str());
+  }
   // Sharding: interleaved, so each shard gets a fair mix; the merge restores the order.
   std::vector<std::size_t> mine;
   for (std::size_t i = 0; i < run.jobs.size(); ++i)
-    if (static_cast<int>(i % static_cast<std::size_t>(o.shards)) == o.shard) mine.push_back(i);
+    if (static_cast<int>(i % static_cast<std::size_t>(o.shards)) == o.shard && !run.resumed[i]) mine.push_back(i);
 
   g_interrupted = false;
+  g_signals = 0;
   // SIGTERM as SIGINT: a scheduler (Slurm at a job's time limit) sends it, and what finished
   // must still be written.
-  const auto previous_int = std::signal(SIGINT, onSigint);
-  const auto previous_term = std::signal(SIGTERM, onSigint);
+  const auto previous_int = std::signal(SIGINT, onSignal);
+  const auto previous_term = std::signal(SIGTERM, onSignal);
   const bool tty = isatty(fileno(stderr));
   std::atomic<std::size_t> next{0}, finished{0};
   std::mutex io;
@@ -116,6 +140,12 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
       const BenchJob& j = run.jobs[mine[k]];
       try {
         run.done[mine[k]] = runBenchJob(j, o);
+        if (journal) {  // its files first: a journal line means they are there
+          writeEpisodeFiles(*o.out, o, j, *run.done[mine[k]]);
+          journal->append(mine[k], episodeRow(j, *run.done[mine[k]], o.backend));
+        }
+      } catch (const EpisodeCancelled&) {
+        return;  // abandoned on a signal: --resume runs it again
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(io);
         failure = j.task->name + " " + j.method + " scenario " + std::to_string(j.scenario + 1) + ": " + e.what();
@@ -147,7 +177,7 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
   if (tty) std::fputc('\n', stderr);
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (failure) throw std::runtime_error(*failure);
-  run.interrupted = g_interrupted;
+  run.interrupted = g_signals > 0;
   return run;
 }
 

@@ -81,8 +81,9 @@ Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& 
 Json episodeRows(const BenchRun& run, const std::string& backend) {
   Json episodes = Json::array();
   for (std::size_t i = 0; i < run.jobs.size(); ++i) {
-    if (!run.done[i]) continue;
-    Json row = episodeRow(run.jobs[i], *run.done[i], backend);
+    const bool resumed = i < run.resumed.size() && run.resumed[i];
+    if (!run.done[i] && !resumed) continue;
+    Json row = run.done[i] ? episodeRow(run.jobs[i], *run.done[i], backend) : Json::parse(*run.resumed[i]);
     row["order"] = i;
     episodes.push_back(row);
   }

@@ -16,8 +16,8 @@ namespace lisn::sim {
 /// One episode's row of results.json (its metrics, without the trajectory).
 Json episodeRow(const BenchJob& job, const EpisodeResult& r, const std::string& backend);
 
-/// Every finished episode's row, in job order, each with its job index as "order" (so that
-/// shards merge back into the unsharded order).
+/// Every finished episode's row (and every resumed one's), in job order, each with its job
+/// index as "order" (so that shards merge back into the unsharded order).
 Json episodeRows(const BenchRun& run, const std::string& backend);
 
 /// The paper's Table II quantities of one task and method, with their intervals.

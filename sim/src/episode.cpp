@@ -247,7 +247,6 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   std::vector<TrackedPerson> tracked;
   std::vector<TrackedObject> tracks;
   std::vector<double> step_us;
-  bool realtime_outstanding = false;  // realtime clock: a request is out
   bool arrived = false;               // the fast loop reached its goal since the last request
   for (const PedestrianState& p : world.pedestrians()) {
     result.record.people.push_back({p.id, p.spec->name, p.spec->type, p.spec->radius, {}});
@@ -271,7 +270,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     if (modulator) {
       const bool idle = nav.pendingModulations() == 0;
       switch (method.trigger) {
-        case SlowLoopTrigger::kPeriodic: ask = step % modulation_every == 0; break;  // a newer request supersedes
+        case SlowLoopTrigger::kPeriodic: ask = step % modulation_every == 0; break;
         case SlowLoopTrigger::kOnArrival: ask = step == 0 || (arrived && idle && step % control_every == 0); break;
         case SlowLoopTrigger::kWhilePeopleInView:
           ask = step == 0 || (idle && step % (3 * control_every) == 0 && !tracked.empty());
@@ -292,13 +291,15 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       nav.viewSent(t);
       // Lockstep: the sim waits for the reply, then schedules it at T + latency. Realtime:
       // the request runs on while the sim goes on at wall speed (polled below).
-      if (config.clock == Clock::kRealtime) {
-        realtime_outstanding = true;
-      } else if (auto reply = modulator->wait()) {
+      if (config.clock == Clock::kLockstep) {
+        auto reply = modulator->wait();
+        if (config.cancel && config.cancel->load()) throw EpisodeCancelled();  // its reply is an "interrupted" note
+        if (reply) {
         const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
                                                                                            : config.latency.seconds;
         const double at = reply->requested_at_s + latency;
         schedule(std::move(*reply), at);
+        }
       }
     }
 
@@ -307,11 +308,8 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
     if (step % lidar_every == 0) world.scan(scan);
 
     if (step % control_every == 0) {
-      if (config.clock == Clock::kRealtime && realtime_outstanding) {
-        if (auto reply = modulator->poll()) {  // it lands when it lands
-          realtime_outstanding = false;
-          schedule(std::move(*reply), t);
-        }
+      if (config.clock == Clock::kRealtime && modulator) {
+        if (auto reply = modulator->poll()) schedule(std::move(*reply), t);  // it lands when it lands
       }
       const auto step_start = std::chrono::steady_clock::now();
       perceive(world, robot.pose.position, config.people_tracking_range_m, tracks, tracked);
@@ -336,6 +334,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       }
     }
     if (step >= max_steps) break;
+    if (config.cancel && step % control_every == 0 && config.cancel->load()) throw EpisodeCancelled();
     world.step();
     if (config.clock == Clock::kRealtime) {  // pace the sim to the wall clock
       const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(

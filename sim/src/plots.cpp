@@ -101,6 +101,14 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
 }
 
 // One overview SVG per task: every episode's robot path, one colour per method.
+std::vector<Vec2> plottedPath(const EpisodeRecord& record) {
+  auto mm = [](double v) { return std::round(v * 1000.0) / 1000.0; };
+  std::vector<Vec2> out;
+  for (std::size_t i = 0; i < record.robot.size(); i += 3)
+    out.emplace_back(mm(record.robot[i].position.x()), mm(record.robot[i].position.y()));
+  return out;
+}
+
 std::string overviewSvg(const Task& task, std::span<const PlottedRun> runs) {
   const SvgMap map{task.scene};
   const double W = map.W, H = map.H;
@@ -118,8 +126,7 @@ std::string overviewSvg(const Task& task, std::span<const PlottedRun> runs) {
     const auto known = colour.find(run.method);
     o << "<polyline fill='none' stroke='" << (known != colour.end() ? known->second : kOtherMethodColour)
       << "' stroke-width='1.5' stroke-opacity='0.6' points='";
-    for (std::size_t i = 0; i < run.result->record.robot.size(); i += 3)
-      o << X(run.result->record.robot[i].position.x()) << "," << Y(run.result->record.robot[i].position.y()) << " ";
+    for (const Vec2& p : run.path) o << X(p.x()) << "," << Y(p.y()) << " ";
     o << "'/>\n";
   }
   double x = 6;

@@ -2,6 +2,7 @@
 // The files of a run: results.json, summary.csv, timing.json, trajectories, plots, views.
 #include "lisn/sim/results.hpp"
 
+#include "bench_files.hpp"
 #include "bench_summary.hpp"
 #include "json_io.hpp"
 #include "lisn/nav/methods.hpp"
@@ -12,6 +13,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 namespace lisn::sim {
@@ -21,8 +23,8 @@ namespace fs = std::filesystem;
 
 constexpr const char* kVersion = LISN_VERSION;
 
-// The configuration that decides the results: the same for every shard, so shards merge into
-// the unsharded bytes. The rates are those the episodes ran at.
+}  // namespace
+
 Json configJson(const BenchOptions& o) {
   Json cfg;
   cfg["tasks"] = o.tasks;
@@ -43,10 +45,16 @@ Json configJson(const BenchOptions& o) {
   return cfg;
 }
 
-Json resultsJson(const Json& config, const Json& episodes, const std::vector<Summary>& rows) {
+namespace {
+
+// `run_episodes`: the episodes of the whole run, over all shards; `interrupted`: a signal cut
+// it short (or, merged, one of its parts), so that some of them are missing.
+Json resultsJson(const Json& config, std::size_t run_episodes, bool interrupted, const Json& episodes, const std::vector<Summary>& rows) {
   Json result;
   result["version"] = kVersion;
   result["config"] = config;
+  result["run_episodes"] = run_episodes;
+  result["interrupted"] = interrupted;
   result["episodes"] = episodes;
   result["summary"] = summaryJson(rows);
   return result;
@@ -87,12 +95,50 @@ void createDirectories(const fs::path& dir) {
 
 }  // namespace
 
+void writeEpisodeFiles(const fs::path& dir, const BenchOptions& o, const BenchJob& job, const EpisodeResult& r) {
+  createDirectories(dir / "trajectories");
+  createDirectories(dir / "plots");
+  const std::string base = job.baseName();
+  writeFileAtomically(dir / "trajectories" / (base + ".jsonl"), trajectoryJsonl(r.record));
+  writeFileAtomically(dir / "trajectories" / (base + ".slow_loop.jsonl"), slowLoopJsonl(r.modulations));
+  writeFileAtomically(dir / "plots" / (base + ".svg"), episodeSvg(*job.task, r));
+  if (o.views) {
+    const fs::path views = dir / "views" / base;
+    createDirectories(views);
+    for (const RequestView& v : r.views) {
+      char name[32];
+      std::snprintf(name, sizeof name, "t%07.2f.jpg", v.t);
+      writeFileAtomically(views / name, {reinterpret_cast<const char*>(v.jpeg.data()), v.jpeg.size()});
+    }
+  }
+}
+
+std::vector<Vec2> plottedPathFromFile(const fs::path& trajectory) {
+  std::ifstream in(trajectory);
+  if (!in) throw std::runtime_error("cannot read " + trajectory.string() + " (an episode of the resumed run)");
+  std::vector<Vec2> out;
+  std::string line;
+  for (std::size_t k = 0; std::getline(in, line); ++k) {
+    if (k % 3 != 0) continue;
+    try {
+      const Json j = Json::parse(line);
+      out.emplace_back(j.at("x").get<double>(), j.at("y").get<double>());
+    } catch (const Json::exception& e) {
+      throw std::runtime_error(trajectory.string() + ":" + std::to_string(k + 1) + ": not a trajectory line: " + e.what());
+    }
+  }
+  return out;
+}
+
 void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRun& run) {
   createDirectories(dir / "trajectories");
   createDirectories(dir / "plots");
+  // runBench wrote each episode's files into its --out as the episode finished.
+  std::error_code ec;
+  const bool written_by_runner = o.out && fs::equivalent(dir, *o.out, ec);
   const Json episodes = episodeRows(run, o.backend);
   const auto rows = summarise(episodes);
-  writeFileAtomically(dir / "results.json", resultsJson(configJson(o), episodes, rows).dump(1) + "\n");
+  writeFileAtomically(dir / "results.json", resultsJson(configJson(o), run.jobs.size(), run.interrupted, episodes, rows).dump(1) + "\n");
   writeCsv(dir / "summary.csv", rows);
   Json timing{{"wall_s", run.wall_s}, {"jobs", o.jobs}, {"episodes", episodes.size()},
               {"shard", std::to_string(o.shard + 1) + "/" + std::to_string(o.shards)}};
@@ -106,34 +152,25 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
   std::map<std::string, std::vector<PlottedRun>> by_task;
   std::map<std::string, const Task*> task_of;
   for (std::size_t i = 0; i < run.jobs.size(); ++i) {
-    if (!run.done[i]) continue;
     const BenchJob& job = run.jobs[i];
-    const EpisodeResult& r = *run.done[i];
-    const std::string base = job.baseName();
-    writeFileAtomically(dir / "trajectories" / (base + ".jsonl"), trajectoryJsonl(r.record));
-    writeFileAtomically(dir / "trajectories" / (base + ".slow_loop.jsonl"), slowLoopJsonl(r.modulations));
-    writeFileAtomically(dir / "plots" / (base + ".svg"), episodeSvg(*job.task, r));
-    if (o.views) {
-      const fs::path views = dir / "views" / base;
-      createDirectories(views);
-      for (const RequestView& v : r.views) {
-        char name[32];
-        std::snprintf(name, sizeof name, "t%07.2f.jpg", v.t);
-        writeFileAtomically(views / name, {reinterpret_cast<const char*>(v.jpeg.data()), v.jpeg.size()});
-      }
-    }
-    by_task[job.task->name].push_back({job.method, &r});
+    const bool resumed = i < run.resumed.size() && run.resumed[i];
+    if (!run.done[i] && !resumed) continue;
+    if (run.done[i] && !written_by_runner) writeEpisodeFiles(dir, o, job, *run.done[i]);
+    by_task[job.task->name].push_back(
+        {job.method, run.done[i] ? plottedPath(run.done[i]->record) : plottedPathFromFile(dir / "trajectories" / (job.baseName() + ".jsonl"))});
     task_of[job.task->name] = job.task;
   }
   for (const auto& [name, runs] : by_task)
     writeFileAtomically(dir / "plots" / (name + "_overview.svg"), overviewSvg(*task_of[name], runs));
 }
 
-std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::path& out) {
+MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::path& out) {
   if (dirs.empty()) throw UsageError("usage: lisn_bench merge DIR... --out DIR");
   std::vector<Json> episodes;
   std::map<long, std::string> order_from;  // an episode's place in the unsharded run → where it came from
   Json config;
+  std::optional<std::size_t> run_episodes;
+  MergeResult result;
   for (const std::string& d : dirs) {
     const fs::path file = fs::path(d) / "results.json";
     std::ifstream in(file);
@@ -144,16 +181,29 @@ std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
     } catch (const std::exception& e) {
       throw UsageError(file.string() + " is not valid JSON: " + e.what());
     }
-    if (!r.is_object() || !r.contains("config") || !r["episodes"].is_array())
-      throw UsageError(file.string() + " is not a lisn_bench results.json (expected an object with \"config\" and an "
+    if (!r.is_object() || !r.contains("config") || !r["config"].is_object() || !r.contains("episodes") || !r["episodes"].is_array())
+      throw UsageError(file.string() + " is not a lisn_bench results.json (expected an object with a \"config\" object and an "
                        "\"episodes\" array)");
-    if (config.is_null()) config = r["config"];
-    else if (config != r["config"])
+    // What completeness is judged by; results.json files older than the field cannot be.
+    if (!r.contains("run_episodes") || !r["run_episodes"].is_number_unsigned() || !r.contains("interrupted") ||
+        !r["interrupted"].is_boolean())
+      throw UsageError(file.string() + ": /run_episodes and /interrupted: expected a count and true or false (a results.json "
+                       "written before lisn_bench recorded them cannot be checked for completeness: rerun that part)");
+    const std::size_t n = r["run_episodes"].get<std::size_t>();
+    if (config.is_null()) {
+      config = r["config"];
+      run_episodes = n;
+    } else if (config != r["config"] || run_episodes != n) {
       throw UsageError(file.string() + " was run with a different configuration than " + dirs.front() + " and cannot be merged");
+    }
+    if (r["interrupted"].get<bool>()) result.interrupted_parts.push_back(d);
     for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
       const Json& e = r["episodes"][k];
-      if (!e.is_object() || !e.contains("order") || !e["order"].is_number_integer())
-        throw UsageError(file.string() + " /episodes/" + std::to_string(k) + "/order: expected an integer");
+      const std::string where = file.string() + ": /episodes/" + std::to_string(k);
+      if (!e.is_object() || !e.contains("order") || !e["order"].is_number_unsigned() || e["order"].get<std::size_t>() >= n)
+        throw UsageError(where + "/order: expected an integer in [0, " + std::to_string(n) + ")");
+      for (const char* key : {"task", "method"})
+        if (!e.contains(key) || !e[key].is_string()) throw UsageError(where + "/" + key + ": expected a string");
       const long order = e["order"].get<long>();
       if (const auto [it, fresh] = order_from.emplace(order, file.string()); !fresh)
         throw UsageError("episode " + std::to_string(order) + " of the run is in both " + it->second + " and " + file.string() +
@@ -165,6 +215,8 @@ std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
                    [](const Json& a, const Json& b) { return a["order"].get<long>() < b["order"].get<long>(); });
   Json merged = Json::array();
   for (const Json& e : episodes) merged.push_back(e);
+  result.episodes = merged.size();
+  result.run_episodes = *run_episodes;
   createDirectories(out);
   std::vector<Summary> rows;
   try {
@@ -172,9 +224,9 @@ std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
   } catch (const Json::exception& e) {
     throw UsageError("the episodes of " + dirs.front() + "… lack a field the summary needs: " + e.what());
   }
-  writeFileAtomically(out / "results.json", resultsJson(config, merged, rows).dump(1) + "\n");
+  writeFileAtomically(out / "results.json", resultsJson(config, result.run_episodes, !result.complete(), merged, rows).dump(1) + "\n");
   writeCsv(out / "summary.csv", rows);
-  return merged.size();
+  return result;
 }
 
 }  // namespace lisn::sim

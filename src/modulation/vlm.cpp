@@ -162,6 +162,7 @@ class Exchange {
   std::string call(const Json& body, Rng& rng, double& latency, std::vector<ToolCall>& calls, std::string& text, Json& assistant) {
     std::string error;
     for (int attempt = 0;; ++attempt) {
+      if (config_.cancel && config_.cancel->load()) return "interrupted: no call made";
       const HttpResult r = transport_(body.dump());
       latency += r.latency_s;
       calls.clear();
@@ -180,6 +181,7 @@ class Exchange {
                                                                std::chrono::duration<double>(std::min(wait, 30.0)));
       while (std::chrono::steady_clock::now() < until) {
         if (abandon_ && abandon_->load()) return "the modulator was shut down during a retry";
+        if (config_.cancel && config_.cancel->load()) return "interrupted during a retry";
         std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(until - std::chrono::steady_clock::now(),
                                                                                std::chrono::milliseconds(50)));
       }
@@ -342,7 +344,8 @@ struct VlmModulator::Impl {
   std::optional<ModulationReply> ready;
   bool busy = false, stop = false;
   std::atomic<bool> abandon{false};  // set by the destructor: a call in flight gives up
-  std::uint64_t requested = 0, started_gen = 0;
+  std::size_t replaced = 0;          // requests replaced before they started, for the next reply's notes
+  std::string record_failure;        // set on the worker thread; poll() and wait() throw it
   std::thread worker;
   std::string host, path_prefix;
 
@@ -366,12 +369,12 @@ struct VlmModulator::Impl {
     worker.join();
   }
 
-  // One call, bounded: the reply's body must be complete within timeout_s of the start (a
-  // server that drips it a byte at a time, or streams for ever, is cut off), at most
-  // max_reply_bytes of it (after any decompression). Connecting, sending and the status line
-  // and headers are each bounded by timeout_s as well, but only each on its own: a server that
-  // drips its headers can hold a call up to about three timeouts. A modulator being destroyed
-  // abandons the call at its next byte, or at that read's timeout.
+  // One call, bounded as a whole: connecting, sending, the headers and the body all within
+  // timeout_s of the start (a server that drips its headers or its body a byte at a time, or
+  // streams for ever, is cut off), at most max_reply_bytes of the body (after any
+  // decompression). A watchdog thread cuts the socket (httplib's stop()) at the deadline, when
+  // the modulator is being destroyed, or on config.cancel, within 50 ms: a blocking read does
+  // not wait for its own timeout.
   HttpResult post(const std::string& body) {
     HttpResult r;
     httplib::Client cli(host);
@@ -389,12 +392,31 @@ struct VlmModulator::Impl {
     req.body = body;
     const auto t0 = std::chrono::steady_clock::now();
     const auto deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(config.timeout_s));
-    std::string received, cut;
+    std::string received;
+    std::mutex cut_mu;  // `cut` is written by this thread and by the watchdog
+    std::string cut;
+    // Why the call must end now, or nothing.
+    auto reason = [&]() -> std::string {
+      if (abandon.load()) return "the modulator was shut down during the call";
+      if (config.cancel && config.cancel->load()) return "interrupted during the call";
+      if (std::chrono::steady_clock::now() > deadline) return "no complete reply within the " + seconds(config.timeout_s) + " s timeout (the whole call)";
+      return {};
+    };
     auto keepGoing = [&] {
-      if (abandon.load()) cut = "the modulator was shut down during the call";
-      else if (std::chrono::steady_clock::now() > deadline) cut = "no complete reply within the " + seconds(config.timeout_s) + " s timeout (the whole call)";
+      std::lock_guard<std::mutex> lock(cut_mu);
+      if (cut.empty()) cut = reason();
       return cut.empty();
     };
+    std::mutex done_mu;
+    std::condition_variable done_cv;
+    bool call_done = false;
+    std::thread watchdog([&] {
+      std::unique_lock<std::mutex> lock(done_mu);
+      while (!call_done) {
+        if (!keepGoing()) cli.stop();  // again every 50 ms: a stop() during connect finds no socket yet
+        done_cv.wait_for(lock, std::chrono::milliseconds(50));
+      }
+    });
     req.content_receiver = [&](const char* data, std::size_t n, std::uint64_t, std::uint64_t) {
       if (!keepGoing()) return false;
       if (received.size() + n > config.max_reply_bytes) {
@@ -408,6 +430,12 @@ struct VlmModulator::Impl {
     httplib::Response res;
     httplib::Error err = httplib::Error::Success;
     const bool sent = cli.send(req, res, err);
+    {
+      std::lock_guard<std::mutex> lock(done_mu);
+      call_done = true;
+    }
+    done_cv.notify_all();
+    watchdog.join();
     r.latency_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!sent || !cut.empty()) {
       r.error = !cut.empty() ? cut + "; dropped"
@@ -424,17 +452,39 @@ struct VlmModulator::Impl {
         }
       }
     }
+    scrubKey(r);
     if (!config.record_file.empty()) record(body, r);
     return r;
   }
 
+  // A server that echoes the request (some proxies and debug servers do) must not put the key
+  // into the notes, slow_loop.jsonl or the recording.
+  void scrubKey(HttpResult& r) const {
+    if (config.api_key_env.empty()) return;
+    const char* key = std::getenv(config.api_key_env.c_str());
+    if (!key || !*key) return;
+    const std::string k = key;
+    for (std::string* text : {&r.body, &r.error})
+      for (std::size_t at = text->find(k); at != std::string::npos; at = text->find(k, at + 9)) text->replace(at, k.size(), "[api key]");
+  }
+
   void record(const std::string& request_body, const HttpResult& r) {
     // The request is recorded as a digest: the body carries no secret (the key travels in a
-    // header only), but images are large.
+    // header only), but images are large. Replay checks it.
     Json line{{"request_digest", std::to_string(hashString(request_body))}, {"model", config.model}, {"status", r.status},
               {"latency_s", r.latency_s}, {"response", r.body}, {"error", r.error}};
     if (r.retry_after_s) line["retry_after_s"] = *r.retry_after_s;
-    std::ofstream(config.record_file, std::ios::app) << line.dump() << "\n";
+    std::ofstream out(config.record_file, std::ios::app);
+    out << line.dump() << "\n";
+    out.flush();
+    if (!out) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (record_failure.empty()) record_failure = "cannot append to the recording " + config.record_file + " (--record)";
+    }
+  }
+
+  void throwIfRecordFailed() {  // with mu held
+    if (!record_failure.empty()) throw Error(record_failure);
   }
 
   void loop() {
@@ -444,13 +494,17 @@ struct VlmModulator::Impl {
       if (stop) return;
       Observation obs = std::move(*queued);
       queued.reset();
-      const std::uint64_t gen = requested;
+      const std::size_t replaced_before = std::exchange(replaced, 0);
       busy = true;
       lock.unlock();
       ModulationReply reply = exchange->run(obs, rng);
+      if (replaced_before > 0)
+        reply.modulation.notes.push_back("vlm: " + std::to_string(replaced_before) + " earlier request" +
+                                         (replaced_before == 1 ? " was" : "s were") +
+                                         " replaced by newer ones before a call could start (the model is slower than the ask period)");
       lock.lock();
       busy = false;
-      if (gen == requested) ready = std::move(reply);  // a reply older than a newer request is dropped
+      ready = std::move(reply);  // never dropped: the episode applies it when it polls
       cv.notify_all();
     }
   }
@@ -461,20 +515,21 @@ VlmModulator::~VlmModulator() = default;
 
 void VlmModulator::request(const Observation& obs) {
   std::lock_guard<std::mutex> lock(impl_->mu);
+  if (impl_->queued) ++impl_->replaced;  // not started yet: the newer view replaces it
   impl_->queued = obs;
-  ++impl_->requested;
-  impl_->ready.reset();
   impl_->cv.notify_all();
 }
 
 std::optional<ModulationReply> VlmModulator::poll() {
   std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->throwIfRecordFailed();
   return std::exchange(impl_->ready, std::nullopt);
 }
 
 std::optional<ModulationReply> VlmModulator::wait() {
   std::unique_lock<std::mutex> lock(impl_->mu);
   impl_->cv.wait(lock, [&] { return impl_->ready.has_value() || (!impl_->busy && !impl_->queued); });
+  impl_->throwIfRecordFailed();
   return std::exchange(impl_->ready, std::nullopt);
 }
 
@@ -483,6 +538,7 @@ std::optional<ModulationReply> VlmModulator::wait() {
 struct VlmRecording::Impl {
   std::vector<Json> lines;
   std::size_t next = 0;
+  std::string file;
 };
 
 VlmRecording::VlmRecording(const std::string& record_file) : impl_(std::make_unique<Impl>()) {
@@ -496,7 +552,12 @@ VlmRecording::VlmRecording(const std::string& record_file) : impl_(std::make_uni
     } catch (const Json::parse_error& e) {
       throw std::runtime_error(record_file + ":" + std::to_string(n) + ": not a JSON line (" + e.what() + ")");
     }
+    if (!impl_->lines.back().is_object())
+      throw std::runtime_error(record_file + ":" + std::to_string(n) + ": expected an object (one exchange), got " +
+                               clippedForNote(impl_->lines.back().dump(), 80));
   }
+  if (impl_->lines.empty()) throw std::runtime_error("the recording '" + record_file + "' holds no exchange");
+  impl_->file = record_file;
 }
 VlmRecording::~VlmRecording() = default;
 std::size_t VlmRecording::size() const { return impl_->lines.size(); }
@@ -507,6 +568,7 @@ struct ReplayModulator::Impl {
   std::unique_ptr<Exchange> exchange;
   Rng rng{0};
   std::optional<ModulationReply> ready;
+  std::string mismatch;  // why the run is not the one recorded; request() throws it
 };
 
 ReplayModulator::ReplayModulator(const std::string& record_file, const VlmConfig& config)
@@ -516,14 +578,29 @@ ReplayModulator::ReplayModulator(std::shared_ptr<VlmRecording> recording, const 
   impl_->recording = std::move(recording);
   VlmConfig c = config;
   c.retry_base_s = 0.0;  // a replay never waits
-  impl_->exchange = std::make_unique<Exchange>(c, [this](const std::string&) {
+  const VlmRecording::Impl& first = *impl_->recording->impl_;
+  if (c.model.empty() && first.lines.front().contains("model") && first.lines.front()["model"].is_string())
+    c.model = first.lines.front()["model"].get<std::string>();  // the request carries it, and so its digest
+  impl_->exchange = std::make_unique<Exchange>(c, [this](const std::string& body) {
     HttpResult r;
     VlmRecording::Impl& rec = *impl_->recording->impl_;
     if (rec.next >= rec.lines.size()) {
-      r.error = "the recording has no more exchanges";
+      impl_->mismatch = rec.file + ": the recording has no exchange left after " + std::to_string(rec.lines.size()) +
+                        ": this run asks more than the recorded one did";
+      r.error = impl_->mismatch;
       return r;
     }
     const Json& l = rec.lines[rec.next++];
+    if (l.contains("request_digest")) {
+      const std::string asked = std::to_string(hashString(body));
+      if (!l["request_digest"].is_string() || l["request_digest"].get<std::string>() != asked) {
+        impl_->mismatch = rec.file + ":" + std::to_string(rec.next) + ": this run's request differs from the recorded one (digest " +
+                          asked + ", recorded " + clippedForNote(l["request_digest"].dump(), 40) +
+                          "): a recording of another task, method, scenario or configuration";
+        r.error = impl_->mismatch;
+        return r;
+      }
+    }
     r.status = l.value("status", 0);
     r.body = l.value("response", "");
     r.error = l.value("error", "");
@@ -534,7 +611,10 @@ ReplayModulator::ReplayModulator(std::shared_ptr<VlmRecording> recording, const 
 }
 ReplayModulator::~ReplayModulator() = default;
 
-void ReplayModulator::request(const Observation& obs) { impl_->ready = impl_->exchange->run(obs, impl_->rng); }
+void ReplayModulator::request(const Observation& obs) {
+  impl_->ready = impl_->exchange->run(obs, impl_->rng);
+  if (!impl_->mismatch.empty()) throw Error(impl_->mismatch);
+}
 std::optional<ModulationReply> ReplayModulator::poll() { return std::exchange(impl_->ready, std::nullopt); }
 
 }  // namespace lisn

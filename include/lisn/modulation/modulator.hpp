@@ -193,8 +193,8 @@ class Modulator {
   virtual ~Modulator() = default;
   /// A short name for the record ("rules", "vlm", "fixed").
   [[nodiscard]] virtual std::string name() const = 0;
-  /// Starts a request for `obs`. A newer request supersedes an older one that has not
-  /// answered yet (its reply is dropped).
+  /// Starts a request for `obs`. A modulator that answers later may let a newer request
+  /// replace an older one that has not started (VlmModulator does, and counts it in a note).
   virtual void request(const Observation& obs) = 0;
   /// A finished reply, if any; never blocks.
   virtual std::optional<ModulationReply> poll() = 0;

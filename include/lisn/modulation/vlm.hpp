@@ -11,12 +11,19 @@
 /// truncated JSON, an error body with HTTP 200, vLLM's top-level error, no choices, an empty
 /// reply — becomes a note on an empty modulation (the fast loop keeps the last valid one).
 /// The API key is read from an environment variable and never printed, logged, recorded or
-/// put in an error message.
+/// put in an error message; a server that echoes it back has it replaced by "[api key]" in the
+/// reply before anything reads or records it. Only a recording that cannot be written stops
+/// an episode (poll() and wait() throw lisn::Error): a run must not lose what it records.
+///
+/// A request starts its call when the one in flight has answered; a newer request replaces
+/// one not started yet (the replaced one is counted in the next reply's notes). A reply in
+/// flight is never dropped, so a model slower than the ask period still has replies applied.
 
 #include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
 #include "lisn/modulation/tools.hpp"
 
+#include <atomic>
 #include <cstddef>
 #include <memory>
 #include <string>
@@ -45,6 +52,9 @@ struct VlmConfig {
   enum class Protocol { kAuto, kTools, kJsonText } protocol = Protocol::kAuto;  ///< native tool calls or JSON in the text
   std::string system_prompt_file;  ///< default: tasks/prompts/<modulator|vlm_nav|vlm_social_nav>.md
   std::string record_file;         ///< when set, every exchange is appended here (JSON Lines)
+  /// When set and true, calls in flight and retry waits give up at once (within 50 ms), and
+  /// no new call starts: a program's Ctrl-C (lisn_bench points it at its signal flag).
+  const std::atomic<bool>* cancel = nullptr;
   std::uint64_t seed = 0;          ///< retry jitter
   SafetyEnvelope envelope{};
 };
@@ -72,7 +82,8 @@ class VlmModulator final : public Modulator {
 /// modulator, are served the exchanges in the order they were recorded.
 class VlmRecording {
  public:
-  /// Throws std::runtime_error naming the file (and the line) when it cannot be read.
+  /// Throws std::runtime_error naming the file (and the line) when it cannot be read, or
+  /// when it holds no exchange.
   explicit VlmRecording(const std::string& record_file);
   ~VlmRecording();
   [[nodiscard]] std::size_t size() const;
@@ -86,6 +97,10 @@ class VlmRecording {
 
 /// Serves the responses of a recording in order, through the same parsing and tool dispatch
 /// as the live client (with `config.method`); the recorded latency becomes the measured one.
+/// Each request must be the one recorded: request() throws lisn::Error when its digest differs
+/// from the recorded `request_digest` (a recording of another task, method or configuration),
+/// or when the recording has no exchange left. A line without a digest (one written by hand)
+/// is served unchecked. An empty `config.model` takes the recorded one.
 class ReplayModulator final : public Modulator {
  public:
   ReplayModulator(std::shared_ptr<VlmRecording> recording, const VlmConfig& config = {});

@@ -47,6 +47,7 @@ struct BenchOptions {
   bool realtime = false;                    ///< --clock realtime
   bool views = false;                       ///< --views
   bool check = false;                       ///< --check: test the tasks' feasibility, run nothing
+  bool resume = false;                      ///< --resume: keep the episodes an earlier run finished in `out`
   std::shared_ptr<VlmRecording> recording;  ///< --backend replay
 
   /// The slow loop's latency of `method`: the --latency given, else the method's default.
@@ -71,12 +72,14 @@ struct BenchJob {
 };
 
 /// A run's episodes, in job order: `done[i]` is job i's result, empty when it did not run (another
-/// shard's, or cut by an interrupt).
+/// shard's, cut by an interrupt, or finished by an earlier run: then `resumed[i]` holds its
+/// results.json row as JSON text).
 struct BenchRun {
   std::vector<BenchJob> jobs;
   std::vector<std::optional<EpisodeResult>> done;
+  std::vector<std::optional<std::string>> resumed;
   double wall_s = 0.0;
-  bool interrupted = false;
+  bool interrupted = false;  ///< a signal (SIGINT, SIGTERM) stopped it: some episodes did not run
 };
 
 /// The tasks of a run, loaded once, with one Renderer per task when any method has a slow loop
@@ -94,8 +97,14 @@ std::vector<BenchJob> benchJobs(const BenchOptions& options, const BenchTasks& t
 /// Runs one job as lisn_bench does (its method's fast loop and modulator, the latency).
 EpisodeResult runBenchJob(const BenchJob& job, const BenchOptions& options);
 
-/// Runs this shard's jobs on `options.jobs` threads, with a progress line on stderr; stops
-/// early (interrupted) on SIGINT or SIGTERM, the episodes in flight finished. Throws std::runtime_error naming the episode when one fails.
+/// Runs this shard's jobs on `options.jobs` threads, with a progress line on stderr. With
+/// `options.out`, each episode's files and its line of the journal (episodes.jsonl) are written
+/// as it finishes, so a kill loses only the episodes in flight; with `options.resume` the
+/// episodes the journal holds are not run again. On SIGINT or SIGTERM it stops: no episode
+/// starts, the ones in flight are abandoned (calls to a model cut within 50 ms), and the run
+/// returns `interrupted`; a second signal exits the process at once (code 128 + signal).
+/// Throws std::runtime_error naming the episode when one fails, UsageError for a journal that
+/// --resume cannot use.
 BenchRun runBench(const BenchOptions& options, const BenchTasks& tasks);
 
 /// Prints Table II (per task and method) and Table III (latencies) of a run.

@@ -7,6 +7,7 @@
 ///   recording 10 Hz · modulator every 10 s, its reply applied at request time + latency.
 /// Same task, scenario, repeat and seed ⇒ byte-identical record and metrics.
 
+#include "lisn/core/error.hpp"
 #include "lisn/core/metrics.hpp"
 #include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
@@ -16,6 +17,7 @@
 #include "lisn/sim/scene.hpp"
 #include "lisn/sim/world.hpp"
 
+#include <atomic>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -69,6 +71,16 @@ struct EpisodeConfig {
   /// VLM-Nav's numbered rays, drawn on the view and given in Observation::candidates when the
   /// fast loop is the waypoint tracker.
   VlmNavCandidates vlm_nav_candidates{};
+  /// When set and true, runEpisode stops at its next control tick (or when the reply it waits
+  /// for comes back) by throwing EpisodeCancelled: a program's Ctrl-C. Nothing of the episode
+  /// is kept.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Thrown by runEpisode when EpisodeConfig::cancel is set: the episode was abandoned.
+class EpisodeCancelled : public Error {
+ public:
+  EpisodeCancelled() : Error("the episode was cancelled") {}
 };
 
 /// A slow-loop request's view as the modulator got it (with VLM-Nav's markers when drawn).

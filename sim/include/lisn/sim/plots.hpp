@@ -18,8 +18,11 @@ std::string episodeSvg(const Task& task, const EpisodeResult& result);
 /// One robot path of an overview, and the method that drove it.
 struct PlottedRun {
   std::string method;
-  const EpisodeResult* result = nullptr;
+  std::vector<Vec2> path;  ///< the robot's positions to draw, in the map frame
 };
+/// Every third sample of the robot's recorded path, in millimetres as the trajectory file has
+/// it: the overview of a resumed run, drawn partly from those files, is the same picture.
+std::vector<Vec2> plottedPath(const EpisodeRecord& record);
 std::string overviewSvg(const Task& task, std::span<const PlottedRun> runs);
 
 }  // namespace lisn::sim

@@ -20,14 +20,28 @@
 
 namespace lisn::sim {
 
-/// Writes every file of `run` into `dir` (created if missing). Throws std::runtime_error
-/// naming the file that could not be written.
+/// Writes every file of `run` into `dir` (created if missing): results.json (with
+/// "run_episodes", the episodes of the whole run over all shards, and "interrupted"),
+/// summary.csv, timing.json, the overviews, and each episode's files unless runBench already
+/// wrote them there (`dir` is `options.out`). Episodes resumed from an earlier run
+/// (BenchRun::resumed) are in results.json and the overviews. Throws std::runtime_error naming
+/// the file that could not be written.
 void writeBenchOutputs(const std::filesystem::path& dir, const BenchOptions& options, const BenchRun& run);
 
-/// Merges the results.json of shard directories (run with the same configuration) into
-/// `out`'s results.json and summary.csv, in the unsharded episode order. Throws UsageError
-/// for a directory without a readable results.json or with another configuration.
-/// Returns the number of episodes merged.
-std::size_t mergeBenchOutputs(const std::vector<std::string>& dirs, const std::filesystem::path& out);
+/// What a merge found.
+struct MergeResult {
+  std::size_t episodes = 0;      ///< merged
+  std::size_t run_episodes = 0;  ///< of the whole run
+  std::vector<std::string> interrupted_parts;
+  [[nodiscard]] bool complete() const { return episodes == run_episodes && interrupted_parts.empty(); }
+};
 
+/// Merges the results.json of shard directories (run with the same configuration) into
+/// `out`'s results.json and summary.csv, in the unsharded episode order; a merge of every
+/// complete part is byte-identical to the unsharded run's results.json. An incomplete merge
+/// (a part interrupted, or episodes of the run in no part) is written marked "interrupted":
+/// true, and said so in the result. Throws UsageError for a directory without a readable
+/// results.json, one of another configuration, an episode in two parts, or a field of the
+/// wrong type (naming the file and the pointer).
+MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const std::filesystem::path& out);
 }  // namespace lisn::sim
