@@ -116,6 +116,9 @@ check "a second signal: it says so, and the journal has the finished episodes" b
 "$bench" --task reception_desk --scenario 1 --repeats 1 --max-time 3 --out "$tmp/int_TERM" >"$tmp/rerun.out" 2>&1
 check "a rerun removes an earlier run's files" bash -c "[ \$(ls '$tmp/int_TERM/trajectories' | wc -l) -eq 2 ] && grep -q 'files an earlier run left' '$tmp/rerun.out'"
 
+# A task file name that JSON cannot hold: refused before anything is written.
+expect_exit 2 "not valid UTF-8" --task "$(printf '%s/bad\xff.json' "$tmp")"
+
 # An --out that cannot be written is found before any episode runs.
 mkdir -p "$tmp/readonly" && touch "$tmp/readonly/file"
 expect_exit 2 "cannot create the directory" --task follow_doctor --out "$tmp/readonly/file/sub"
