@@ -93,6 +93,12 @@ interrupted_run INT
 interrupted_run TERM
 check "SIGTERM marks results.json interrupted" grep -q '"interrupted": true' "$tmp/int_TERM/results.json"
 
+# --resume with a task all of whose episodes an earlier run finished (its title comes from the
+# task, not from an episode of this run).
+"$bench" --task reception_desk --task forklift_hurry --method sfm --repeats 1 --out "$tmp/two" >/dev/null 2>&1
+sed -i '/"order":[0-2],/d' "$tmp/two/episodes.jsonl"  # as if killed after reception_desk's 3 of 6
+check "--resume: a task wholly resumed is in Table II" bash -c "'$bench' --task reception_desk --task forklift_hurry --method sfm --repeats 1 --out '$tmp/two' --resume 2>/dev/null | grep -q 'Go to Forklift in Hurry'"
+
 # --resume finishes the interrupted run: the same bytes as a run never interrupted.
 "$bench" --task public_area --method all --jobs 1 --out "$tmp/int_TERM" --resume >"$tmp/resume.out" 2>&1
 check "--resume says what it kept" grep -q -- "--resume: [0-9]* episodes already finished" "$tmp/resume.out"

@@ -474,18 +474,22 @@ TEST_CASE("a recording that cannot be written stops the episode with an error na
 }
 
 TEST_CASE("realtime clock: a model slower than the ask period still has its replies applied", "[vlm][hardening]") {
-  // Replies of 1.2 s against a request every 0.5 s: before, each new request dropped the reply
-  // in flight, and none was ever applied.
+  // Replies of 1.2 s against a request every 0.1 s of sim time: before, each new request
+  // dropped the reply in flight, and none was ever applied. The sim is never faster than the
+  // wall clock (it may be slower, under a sanitizer), so 4 s of it hold at least two replies,
+  // and several requests come while each is out.
   FakeServer server;
   std::vector<FakeServer::Reply> slow;
   for (int k = 0; k < 6; ++k)
     slow.push_back({200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.5}}).dump(), std::nullopt, 1200});
   server.script(slow);
-  lisn::VlmModulator vlm(config(server));
+  auto cfg = config(server);
+  cfg.timeout_s = 20.0;
+  lisn::VlmModulator vlm(cfg);
   lisn::sim::EpisodeConfig ecfg;
   ecfg.clock = lisn::sim::Clock::kRealtime;
-  ecfg.max_time_s = 3.0;
-  ecfg.modulation_period_s = 0.5;
+  ecfg.max_time_s = 4.0;
+  ecfg.modulation_period_s = 0.1;
   ecfg.use_scenario_goal = true;
   const auto r = lisn::sim::runEpisode(lisn::sim::findTask("reception_desk"), 0, 0, 0, &vlm, ecfg);
   std::size_t applied = 0, replaced_notes = 0;
@@ -493,7 +497,7 @@ TEST_CASE("realtime clock: a model slower than the ask period still has its repl
     applied += ev.summary == "max_lin_vel=0.5";
     for (const auto& n : ev.notes) replaced_notes += n.find("replaced by newer ones before a call could start") != std::string::npos;
   }
-  CHECK(applied >= 2);         // the first at ~1.2 s, the next at ~2.4 s (and the drain's)
+  CHECK(applied >= 2);         // the first at ~1.2 s, the next at ~2.4 s
   CHECK(replaced_notes >= 1);  // the views between them were replaced, and said so
 }
 

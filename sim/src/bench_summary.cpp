@@ -207,11 +207,11 @@ void writeCsv(const std::filesystem::path& file, const std::vector<Summary>& row
 void printBenchTables(const BenchOptions& o, const BenchRun& run) {
   std::map<std::string, std::string> titles;
   std::map<std::string, std::vector<double>> step_means, step_p99s, slow_measured;
+  for (const BenchJob& job : run.jobs) titles[job.task->name] = job.task->title;  // resumed episodes' tasks too
   for (std::size_t i = 0; i < run.jobs.size(); ++i) {
     if (!run.done[i]) continue;
     const BenchJob& job = run.jobs[i];
     const EpisodeTiming& timing = run.done[i]->timing;
-    titles[job.task->name] = job.task->title;
     step_means[job.method].push_back(timing.control_step_mean_us);
     step_p99s[job.method].push_back(timing.control_step_p99_us);
     for (double l : timing.slow_loop_latency_s) slow_measured[job.method].push_back(l);

@@ -341,6 +341,9 @@ struct VlmModulator::Impl {
   std::mutex mu;
   std::condition_variable cv;
   std::optional<Observation> queued;    // the newest request not yet started
+  // Its controller parameters, copied at request(): Observation::params points at the
+  // navigator's, which the caller's thread changes when it applies a reply.
+  std::optional<ControllerParams> queued_params;
   std::optional<ModulationReply> ready;
   bool busy = false, stop = false;
   std::atomic<bool> abandon{false};  // set by the destructor: a call in flight gives up
@@ -494,6 +497,8 @@ struct VlmModulator::Impl {
       if (stop) return;
       Observation obs = std::move(*queued);
       queued.reset();
+      const std::optional<ControllerParams> params = std::exchange(queued_params, std::nullopt);
+      if (params) obs.params = &*params;
       const std::size_t replaced_before = std::exchange(replaced, 0);
       busy = true;
       lock.unlock();
@@ -517,6 +522,7 @@ void VlmModulator::request(const Observation& obs) {
   std::lock_guard<std::mutex> lock(impl_->mu);
   if (impl_->queued) ++impl_->replaced;  // not started yet: the newer view replaces it
   impl_->queued = obs;
+  impl_->queued_params = obs.params ? std::optional<ControllerParams>(*obs.params) : std::nullopt;
   impl_->cv.notify_all();
 }
 

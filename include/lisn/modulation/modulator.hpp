@@ -167,7 +167,10 @@ struct Observation {
   double time_s = 0.0;
   std::string instruction;
   RobotState robot{};
-  const ControllerParams* params = nullptr;  ///< the controller's current parameters
+  /// The controller's current parameters. The pointee is the navigator's and changes when a
+  /// reply is applied: a modulator that answers on another thread copies them in request()
+  /// (VlmModulator does).
+  const ControllerParams* params = nullptr;
   std::optional<Vec2> given_goal;            ///< the task's navigation goal, when every method is given it
   PerceptionTools* perception = nullptr;
   /// Optional: owns `perception`. An asynchronous modulator keeps its copy of the observation
