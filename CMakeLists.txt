@@ -47,7 +47,7 @@ target_link_libraries(lisn_core INTERFACE Eigen3::Eigen)
 # the rule-based and VLM modulators, record and replay. httplib and nlohmann-json stay private.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(lisn_modulation STATIC src/modulation/data_dir.cpp src/modulation/names.cpp src/modulation/tools.cpp src/modulation/rules.cpp
-            src/modulation/baselines.cpp src/modulation/vlm.cpp src/modulation/navigator_report.cpp)
+            src/modulation/baselines.cpp src/modulation/vlm.cpp src/modulation/vlm_protocol.cpp src/modulation/navigator_report.cpp)
 add_library(lisn::modulation ALIAS lisn_modulation)
 set_target_properties(lisn_modulation PROPERTIES EXPORT_NAME modulation POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(lisn_modulation PUBLIC lisn_core PRIVATE nlohmann_json::nlohmann_json PkgConfig::HTTPLIB

@@ -608,7 +608,9 @@ TEST_CASE("realtime clock: a slow reply's tool calls still see its own request's
   const auto requests = server.requests();
   REQUIRE(requests.size() >= 3);  // the first exchange's two rounds, and newer requests
   const json first = json::parse(requests[0]), answer = json::parse(requests[1]);
-  CHECK(first["messages"].back()["content"][0]["text"] == "Current view at t = 0.000000 s.\nNo goal: the robot holds its position.\n");
+  CHECK(first["messages"].back()["content"][0]["text"] ==
+        "Current view at t = 0.000000 s.\nController now: max_lin_vel 2.00 m/s, max_rot_vel 1.05 rad/s, sfm_goal_weight 1.00, "
+        "sfm_obstacle_weight 15.00, sfm_people_weight 8.00.\nNo goal: the robot holds its position.\n");
   CHECK(answer["messages"].back()["role"] == "tool");
   CHECK(answer["messages"].back()["content"] == "marked Doctor_1 (#1, doctor)");  // seen from the start pose
   CHECK(r.sim_time_s >= 0.9);

@@ -107,6 +107,23 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
       else if (v == "json") o.vlm.protocol = VlmConfig::Protocol::kJsonText;
       else throw UsageError("--protocol expects auto, tools or json, got '" + v + "'");
     } else if (a == "--timeout") o.vlm.timeout_s = parseDouble(a, value(), 0.1, 3600.0);
+    else if (a == "--server") {
+      const std::string v = value();
+      if (v == "generic") o.vlm.server = VlmConfig::Server::kGeneric;
+      else if (v == "openai") o.vlm.server = VlmConfig::Server::kOpenAI;
+      else if (v == "vllm") o.vlm.server = VlmConfig::Server::kVllm;
+      else if (v == "ollama") o.vlm.server = VlmConfig::Server::kOllama;
+      else if (v == "llamacpp") o.vlm.server = VlmConfig::Server::kLlamaCpp;
+      else throw UsageError("--server expects generic, openai, vllm, ollama or llamacpp, got '" + v + "'");
+    } else if (a == "--vlm-history") o.vlm.history = parseInt(a, value(), 0, 100);
+    else if (a == "--vlm-history-images") o.vlm.history_images = parseInt(a, value(), 1, 100);
+    else if (a == "--image-detail") {
+      o.vlm.image_detail = value();
+      if (o.vlm.image_detail != "low" && o.vlm.image_detail != "high" && o.vlm.image_detail != "auto")
+        throw UsageError("--image-detail expects low, high or auto, got '" + o.vlm.image_detail + "'");
+    } else if (a == "--max-tokens") o.vlm.max_tokens = parseInt(a, value(), 1, 1000000);
+    else if (a == "--temperature") o.vlm.temperature = parseDouble(a, value(), 0.0, 2.0);
+    else if (a == "--tool-rounds") o.vlm.tool_rounds = parseInt(a, value(), 1, 20);
     else if (a == "--clock") {
       const std::string v = value();
       if (v != "lockstep" && v != "realtime") throw UsageError("--clock expects lockstep or realtime, got '" + v + "'");
@@ -194,7 +211,17 @@ options:
                                                         e.g. --api-key-env OPENAI_API_KEY
   --record FILE     write every vlm exchange to FILE (JSON Lines, started empty; needs --jobs 1)
   --replay FILE     serve a recording back (with --backend replay; needs --jobs 1)
-  --protocol P      auto | tools | json (JSON in the reply text, for servers without tools)
+  --protocol P      auto (default: tools until the server refuses them, then JSON) | tools |
+                    json (JSON in the reply text, for servers without tools)
+  --server S        generic (default) | openai | vllm | ollama | llamacpp: the server family
+                    (docs/servers.md; ollama: no image detail is sent)
+  --vlm-history N   earlier view/answer turns kept in the conversation (default 4)
+  --vlm-history-images K  images a request carries at most, the current view's included
+                    (default 1, what vLLM takes by default; a server saying it takes fewer
+                    lowers it)
+  --image-detail D  low (default) | high | auto
+  --max-tokens N    per reply (default 1000)      --temperature T  in [0, 2] (default 0)
+  --tool-rounds N   rounds with perception results sent back (default 3)
   --fire-and-forget LISN's single round: perception results are not sent back
   --timeout S       per HTTP call: its reply complete within S seconds (default 60)
   --clock C         lockstep (default: the sim waits for each reply and applies it at

@@ -257,6 +257,8 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   result.end_reason = "timeout";
   auto schedule = [&](ModulationReply reply, double at) {
     if (reply.measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply.measured_latency_s);
+    result.timing.prompt_tokens += reply.prompt_tokens;
+    result.timing.completion_tokens += reply.completion_tokens;
     nav.schedule(std::move(reply), at);
   };
 

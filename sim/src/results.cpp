@@ -147,6 +147,13 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
     if (run.done[i])
       for (double l : run.done[i]->timing.slow_loop_latency_s) slow_measured[run.jobs[i].method].push_back(l);
   for (const auto& [m, real] : slow_measured) timing["slow_loop_measured_s"][m] = real;
+  std::map<std::string, std::pair<long, long>> tokens;  // method → the server's usage: prompt, completion
+  for (std::size_t i = 0; i < run.jobs.size(); ++i)
+    if (run.done[i] && (run.done[i]->timing.prompt_tokens || run.done[i]->timing.completion_tokens)) {
+      tokens[run.jobs[i].method].first += run.done[i]->timing.prompt_tokens;
+      tokens[run.jobs[i].method].second += run.done[i]->timing.completion_tokens;
+    }
+  for (const auto& [m, t] : tokens) timing["tokens"][m] = {{"prompt", t.first}, {"completion", t.second}};
   writeFileAtomically(dir / "timing.json", timing.dump(1) + "\n");
 
   std::map<std::string, std::vector<PlottedRun>> by_task;

@@ -26,6 +26,7 @@
 #include "lisn/core/encoding.hpp"
 #include "lisn/core/random.hpp"
 #include "lisn/modulation/rules.hpp"
+#include "vlm_protocol.hpp"
 
 namespace lisn {
 namespace {
@@ -55,72 +56,6 @@ struct HttpResult {
   std::optional<double> retry_after_s;
 };
 
-// Parses the model's reply: tool calls (native or JSON in the text) and its text. Returns an
-// error message when the reply is not a usable completion.
-std::string parseReply(const std::string& body, int status, std::vector<ToolCall>& calls, std::string& text, Json& assistant,
-                       bool& is_quota) {
-  Json j;
-  try {
-    j = Json::parse(body);
-  } catch (const Json::parse_error& e) {
-    if (status >= 400) return "HTTP " + std::to_string(status) + " with a body that is not JSON";
-    return std::string("the reply is not valid JSON (") + e.what() + ")";
-  }
-  if (j.is_object() && j.contains("error")) {  // OpenAI-style, also with HTTP 200 (LM Studio)
-    const Json& e = j["error"];
-    const std::string msg = e.is_object() ? e.value("message", e.dump()) : e.dump();
-    const std::string code = e.is_object() && e.contains("code") ? (e["code"].is_string() ? e["code"].get<std::string>() : e["code"].dump()) : "";
-    const std::string type = e.is_object() ? e.value("type", "") : "";
-    is_quota = code == "insufficient_quota" || type == "insufficient_quota";
-    return "the server answered with an error (HTTP " + std::to_string(status) + "): " + clippedForNote(msg) +
-           (code.empty() ? "" : " [" + clippedForNote(code, 80) + "]");
-  }
-  if (j.is_object() && j.value("object", "") == "error")
-    return "the server answered with an error: " + clippedForNote(j.value("message", j.dump()));
-  if (status >= 400) return "HTTP " + std::to_string(status);
-  if (!j.is_object() || !j.contains("choices") || !j["choices"].is_array() || j["choices"].empty())
-    return "the reply has no choices";
-  const Json& msg = j["choices"][0].value("message", Json::object());
-  if (msg.contains("content") && msg["content"].is_string()) text = msg["content"].get<std::string>();
-  int synthesised = 0;
-  if (msg.contains("tool_calls") && msg["tool_calls"].is_array()) {  // whatever finish_reason says
-    for (const Json& c : msg["tool_calls"]) {
-      const Json fn = c.value("function", Json::object());
-      ToolCall call;
-      call.id = c.contains("id") && c["id"].is_string() ? c["id"].get<std::string>() : "call_" + std::to_string(++synthesised);
-      call.name = fn.value("name", "");
-      const Json& args = fn.contains("arguments") ? fn["arguments"] : Json::object();
-      call.arguments = args.is_string() ? args.get<std::string>() : args.dump();  // objects: llama-server, Ollama
-      calls.push_back(call);
-    }
-  }
-  if (calls.empty() && !text.empty()) {
-    // JSON in the reply text (servers without tools; LISN's variant):
-    // {"description", "objects", "tool_calls": [{"tool": ..., "args": {...}}]}
-    const auto a = text.find('{'), b = text.rfind('}');
-    if (a != std::string::npos && b != std::string::npos && b > a) {
-      try {
-        const Json inner = Json::parse(text.substr(a, b - a + 1));
-        if (inner.contains("tool_calls") && inner["tool_calls"].is_array())
-          for (const Json& c : inner["tool_calls"])
-            calls.push_back({"call_" + std::to_string(++synthesised), c.value("tool", c.value("name", "")),
-                             c.contains("args") ? (c["args"].is_string() ? c["args"].get<std::string>() : c["args"].dump()) : "{}"});
-      } catch (const Json::parse_error&) {
-        // prose that happens to contain braces: no calls
-      }
-    }
-  }
-  if (calls.empty() && text.empty()) return "the reply is empty (no content, no tool calls)";
-  assistant = {{"role", "assistant"}, {"content", text.empty() ? Json(nullptr) : Json(text)}};
-  if (!calls.empty()) {
-    Json tc = Json::array();
-    for (const ToolCall& c : calls)
-      tc.push_back({{"id", c.id}, {"type", "function"}, {"function", {{"name", c.name}, {"arguments", c.arguments}}}});
-    assistant["tool_calls"] = tc;
-  }
-  return {};
-}
-
 }  // namespace
 
 void validateVlmConfig(const VlmConfig& c) {
@@ -129,8 +64,12 @@ void validateVlmConfig(const VlmConfig& c) {
   if (c.model.empty()) throw Error("--model is required with the vlm backend, e.g. --model gpt-4o");
   if (!c.api_key_env.empty() && !std::getenv(c.api_key_env.c_str()))
     throw Error("the environment variable " + c.api_key_env + " (--api-key-env) is not set");
-  if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1 || c.max_reply_bytes < 1)
-    throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, max tokens ≥ 1, max reply bytes ≥ 1");
+  if (!(c.timeout_s > 0.0) || c.retries < 0 || c.tool_rounds < 1 || c.history < 0 || c.max_tokens < 1 || c.max_reply_bytes < 1 ||
+      c.history_images < 1 || !(c.temperature >= 0.0 && c.temperature <= 2.0))
+    throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, history images ≥ 1, max tokens ≥ 1, max reply "
+                "bytes ≥ 1, temperature in [0, 2]");
+  if (c.image_detail != "low" && c.image_detail != "high" && c.image_detail != "auto")
+    throw Error("--image-detail expects low, high or auto, got '" + c.image_detail + "'");
 }
 
 // The exchange logic, shared by the live client (HTTP transport) and the replay (recorded).
@@ -139,7 +78,9 @@ class Exchange {
   using Transport = std::function<HttpResult(const std::string& body)>;
 
   Exchange(const VlmConfig& config, Transport transport, const std::atomic<bool>* abandon = nullptr)
-      : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope), abandon_(abandon) {
+      : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope), abandon_(abandon),
+        json_mode_(config.protocol == VlmConfig::Protocol::kJsonText), image_turns_(config.history_images),
+        send_detail_(config.server != VlmConfig::Server::kOllama) {
     const std::string file = config.system_prompt_file.empty()
                                  ? (tasksDir() / "prompts" / (promptName(config.method) + ".md")).string()
                                  : config.system_prompt_file;
@@ -147,6 +88,10 @@ class Exchange {
     if (system_prompt_.empty())  // a model told nothing of its tools would answer nonsense
       throw Error("no system prompt in " + file + " (it is missing or empty): set LISN_TASKS_DIR to the tasks folder, or "
                   "VlmConfig::system_prompt_file");
+    // The parameters' defaults and ranges come from the code, never from the prompt's text.
+    constexpr std::string_view kTable = "{{parameters}}";
+    if (const auto at = system_prompt_.find(kTable); at != std::string::npos)
+      system_prompt_.replace(at, kTable.size(), vlm_protocol::parameterTable(config.envelope));
   }
 
   static std::string promptName(VlmConfig::Method m) {
@@ -158,21 +103,51 @@ class Exchange {
     return "modulator";
   }
 
-  // One HTTP call with retries for 429 and 5xx; the error message, empty on success.
-  std::string call(const Json& body, Rng& rng, double& latency, std::vector<ToolCall>& calls, std::string& text, Json& assistant) {
+  // One request's exchange, whatever the reply holds: a reply that does not have the shape
+  // its parser expects (a wrong type, a number out of range, a body nested too deep to
+  // print) becomes a note on an empty modulation, as every other fault does; the fast loop
+  // keeps the last valid modulation and the run goes on.
+  ModulationReply run(const Observation& obs, Rng& rng) noexcept {
+    try {
+      return config_.method == VlmConfig::Method::kModulator ? exchange(obs, rng) : runBaseline(obs, rng);
+    } catch (const std::exception& e) {
+      ModulationReply reply;
+      reply.requested_at_s = obs.time_s;
+      reply.modulation.notes.push_back("the reply could not be read: " + clippedForNote(e.what()));  // a huge token is not copied whole
+      return reply;
+    } catch (...) {
+      ModulationReply reply;
+      reply.requested_at_s = obs.time_s;
+      reply.modulation.notes.push_back("the reply could not be read");
+      return reply;
+    }
+  }
+
+ private:
+  // One earlier view and what came of it, as the history keeps it.
+  struct Turn {
+    std::string caption;
+    std::string image_url;  // a data URL; empty when the view had no image
+    std::string answer;     // the model's words, and its calls with what each did
+  };
+
+  // One HTTP call with retries for 429 and 5xx; the error message, empty on success. An error
+  // that says the server takes no tools or fewer images is not retried: the caller adapts.
+  std::string call(const Json& body, Rng& rng, ModulationReply& reply, vlm_protocol::Reply& out) {
     std::string error;
     for (int attempt = 0;; ++attempt) {
       if (config_.cancel && config_.cancel->load()) return "interrupted: no call made";
       const HttpResult r = transport_(body.dump());
-      latency += r.latency_s;
-      calls.clear();
-      text.clear();
-      bool quota = false;
+      reply.measured_latency_s = reply.measured_latency_s.value_or(0.0) + r.latency_s;
+      out = {};
       if (r.status == 0) error = r.error.empty() ? "no response" : r.error;
-      else error = parseReply(r.body, r.status, calls, text, assistant, quota);
-      const bool retryable = !quota && (r.status == 429 || r.status >= 500);
+      else error = vlm_protocol::parseReply(r.body, r.status, out);
+      reply.prompt_tokens += out.prompt_tokens.value_or(0);
+      reply.completion_tokens += out.completion_tokens.value_or(0);
+      const bool adapts = vlm_protocol::refusesTools(error) || vlm_protocol::imageLimit(error);
+      const bool retryable = !out.quota && !adapts && (r.status == 429 || r.status >= 500);
       if (error.empty() || !retryable || attempt >= config_.retries) {
-        if (quota) error += " (insufficient quota: not retried)";
+        if (out.quota) error += " (insufficient quota: not retried)";
         return error;
       }
       const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);
@@ -188,55 +163,107 @@ class Exchange {
     }
   }
 
-  // The conversation up to the current view: system prompt, instruction, history, view.
-  Json conversation(const Observation& obs, Json& view) const {
-    Json messages = Json::array();
-    messages.push_back({{"role", "system"}, {"content", system_prompt_}});
-    messages.push_back({{"role", "user"}, {"content", obs.instruction}});
-    for (const Json& h : history_) messages.push_back(h);
-    std::string caption = "Current view at t = " + std::to_string(obs.time_s) + " s.";
-    if (config_.method == VlmConfig::Method::kModulator) caption += "\n" + obs.navigator.describe(obs.time_s);
-    if (config_.method == VlmConfig::Method::kVlmNav) {
-      caption += " The numbered red rays are the actions you can take:";
-      for (const CandidateAction& a : vlmNavCandidates(obs, config_.vlm_nav)) caption += " " + std::to_string(a.number);
-      caption += "; 0 = turn around.";
+  // After an error: whether the server said what to change (no tools, fewer images), the
+  // change made and noted in `notes`, so that the round can be asked again. Each adapts once.
+  bool adapt(const std::string& error, std::vector<std::string>& notes) {
+    if (!json_mode_ && config_.protocol == VlmConfig::Protocol::kAuto && config_.method == VlmConfig::Method::kModulator &&
+        vlm_protocol::refusesTools(error)) {
+      json_mode_ = true;
+      notes.push_back("vlm: the server takes no tools (" + clippedForNote(error, 200) +
+                      "): falling back to JSON in the reply text (--protocol json) for the rest of the episode");
+      return true;
     }
-    view = {{"role", "user"}};
-    Json parts = Json::array({{{"type", "text"}, {"text", caption}}});
-    if (obs.view && !obs.view->jpeg.empty())
-      parts.push_back({{"type", "image_url"},
-                       {"image_url", {{"url", "data:image/jpeg;base64," + base64(obs.view->jpeg)}, {"detail", config_.image_detail}}}});
-    view["content"] = parts;
-    messages.push_back(view);
+    if (const auto limit = vlm_protocol::imageLimit(error); limit && *limit >= 1 && *limit < image_turns_) {
+      image_turns_ = *limit;
+      notes.push_back("vlm: the server takes at most " + std::to_string(*limit) + " image(s) a request: older views go as text " +
+                      "from now on (--vlm-history-images " + std::to_string(*limit) + ")");
+      return true;
+    }
+    return false;
+  }
+
+  Json imagePart(const std::string& url) const {
+    Json image{{"url", url}};
+    if (send_detail_) image["detail"] = config_.image_detail;  // Ollama's endpoint has no detail
+    return {{"type", "image_url"}, {"image_url", image}};
+  }
+
+  std::string caption(const Observation& obs) const {
+    std::string c = "Current view at t = " + std::to_string(obs.time_s) + " s.";
+    if (config_.method == VlmConfig::Method::kModulator) {
+      if (obs.params) c += "\n" + vlm_protocol::currentParameters(*obs.params);
+      c += "\n" + obs.navigator.describe(obs.time_s);
+    }
+    if (config_.method == VlmConfig::Method::kVlmNav) {
+      c += " The numbered red rays are the actions you can take:";
+      for (const CandidateAction& a : vlmNavCandidates(obs, config_.vlm_nav)) c += " " + std::to_string(a.number);
+      c += "; 0 = turn around.";
+    }
+    return c;
+  }
+
+  // The conversation up to the current view: system prompt, instruction, the earlier turns
+  // (images only in the latest image_turns_ − 1 of them: servers limit images per request,
+  // vLLM to one by default), the current view.
+  Json conversation(const Observation& obs, const std::string& current_caption, const std::string& current_image) const {
+    Json messages = Json::array();
+    std::string system = system_prompt_;
+    if (json_mode_) system += vlm_protocol::jsonProtocolInstructions(config_.envelope);
+    messages.push_back({{"role", "system"}, {"content", system}});
+    messages.push_back({{"role", "user"}, {"content", obs.instruction}});
+    const std::size_t with_images = static_cast<std::size_t>(std::max(0, image_turns_ - (current_image.empty() ? 0 : 1)));
+    for (std::size_t k = 0; k < history_.size(); ++k) {
+      const Turn& t = history_[k];
+      const bool image = !t.image_url.empty() && history_.size() - k <= with_images;
+      Json parts = Json::array({{{"type", "text"}, {"text", image || t.image_url.empty() ? t.caption : t.caption + " (its image is no longer sent)"}}});
+      if (image) parts.push_back(imagePart(t.image_url));
+      messages.push_back({{"role", "user"}, {"content", parts}});
+      messages.push_back({{"role", "assistant"}, {"content", t.answer}});
+    }
+    Json parts = Json::array({{{"type", "text"}, {"text", current_caption}}});
+    if (!current_image.empty()) parts.push_back(imagePart(current_image));
+    messages.push_back({{"role", "user"}, {"content", parts}});
     return messages;
   }
 
-  void remember(const Json& view, const std::string& text) {
-    history_.push_back(view);
-    history_.push_back({{"role", "assistant"}, {"content", text.empty() ? std::string("(tool calls)") : text}});
-    while (history_.size() > static_cast<std::size_t>(2 * config_.history)) history_.pop_front();
+  Json requestBody(const Json& messages) const {
+    Json body{{"model", config_.model}, {"messages", messages}, {"max_tokens", config_.max_tokens}, {"temperature", config_.temperature}};
+    if (config_.method == VlmConfig::Method::kModulator && !json_mode_) {
+      body["tools"] = Json::parse(ToolDispatcher::schemasJson(config_.envelope));
+      body["tool_choice"] = "auto";
+    }
+    return body;
+  }
+
+  void remember(Turn turn) {
+    history_.push_back(std::move(turn));
+    while (history_.size() > static_cast<std::size_t>(config_.history)) history_.pop_front();
+  }
+
+  static std::string viewImage(const Observation& obs) {
+    return obs.view && !obs.view->jpeg.empty() ? "data:image/jpeg;base64," + base64(obs.view->jpeg) : std::string();
   }
 
   // A baseline's one round: its words, parsed into what the method does with them.
   ModulationReply runBaseline(const Observation& obs, Rng& rng) {
     ModulationReply reply;
     reply.requested_at_s = obs.time_s;
-    Json view;
-    const Json body{{"model", config_.model}, {"messages", conversation(obs, view)}, {"max_tokens", config_.max_tokens},
-                    {"temperature", config_.temperature}};
-    double latency = 0.0;
-    std::vector<ToolCall> calls;
-    std::string text;
-    Json assistant;
-    const std::string error = call(body, rng, latency, calls, text, assistant);
-    reply.measured_latency_s = latency;
+    const std::string cap = caption(obs), image = viewImage(obs);
     Modulation m;
-    auto excerpt = [&] { return text.size() > 120 ? text.substr(0, 120) + "…" : text; };
+    vlm_protocol::Reply out;
+    std::string error;
+    do {
+      error = call(requestBody(conversation(obs, cap, image)), rng, reply, out);
+    } while (!error.empty() && adapt(error, m.notes));
+    const std::string& text = out.text;
+    auto excerpt = [&] { return clippedForNote(text, 120); };
     if (!error.empty()) {
       m.notes.push_back("vlm: " + error);
     } else if (config_.method == VlmConfig::Method::kVlmNav) {
+      std::vector<std::string> notes = std::move(m.notes);
       if (const auto k = parseVlmNavAction(text)) m = vlmNavActionModulation(*k, obs, config_.vlm_nav);
       else m.notes.push_back("vlm_nav: the reply has no {'action': k}: \"" + excerpt() + "\"");
+      m.notes.insert(m.notes.begin(), notes.begin(), notes.end());
     } else {
       const auto words = parseSocialNavReply(text);
       const auto hint = words ? socialNavHint(words->first, words->second) : std::nullopt;
@@ -248,89 +275,78 @@ class Exchange {
       }
     }
     m.text = text;
-    if (error.empty()) remember(view, text);
+    if (error.empty()) remember({cap, image, text});
     reply.modulation = std::move(m);
     return reply;
   }
 
-  // One request's exchange, whatever the reply holds: a reply that does not have the shape
-  // its parser expects (a wrong type, a number out of range, a body nested too deep to
-  // print) becomes a note on an empty modulation, as every other fault does; the fast loop
-  // keeps the last valid modulation and the run goes on.
-  ModulationReply run(const Observation& obs, Rng& rng) noexcept {
-    try {
-      return exchange(obs, rng);
-    } catch (const std::exception& e) {
-      ModulationReply reply;
-      reply.requested_at_s = obs.time_s;
-      std::string what = e.what();
-      if (what.size() > 300) what = what.substr(0, 300) + "…";  // a huge token is not copied whole
-      reply.modulation.notes.push_back("the reply could not be read: " + what);
-      return reply;
-    } catch (...) {
-      ModulationReply reply;
-      reply.requested_at_s = obs.time_s;
-      reply.modulation.notes.push_back("the reply could not be read");
-      return reply;
-    }
-  }
-
- private:
+  // The modulator's rounds: tool calls dispatched as they come, perception results sent back
+  // (as tool messages, or in the JSON protocol as a user message), until the model calls no
+  // perception tool or the rounds run out. A failed later round keeps what the earlier ones
+  // applied.
   ModulationReply exchange(const Observation& obs, Rng& rng) {
-    if (config_.method != VlmConfig::Method::kModulator) return runBaseline(obs, rng);
     ModulationReply reply;
     reply.requested_at_s = obs.time_s;
     Modulation m;
     dispatcher_.begin(obs.params ? *obs.params : ControllerParams{});
-    Json view;
-    Json messages = conversation(obs, view);
-    double latency = 0.0;
-    std::string last_text;
-    const bool use_tools = config_.protocol != VlmConfig::Protocol::kJsonText;
+    const std::string cap = caption(obs), image = viewImage(obs);
+    Json messages = conversation(obs, cap, image);
+    std::string last_text, calls_summary;
     for (int round = 0; round < config_.tool_rounds; ++round) {
-      Json body{{"model", config_.model}, {"messages", messages}, {"max_tokens", config_.max_tokens},
-                {"temperature", config_.temperature}};
-      if (use_tools) {
-        body["tools"] = Json::parse(ToolDispatcher::schemasJson(config_.envelope));
-        body["tool_choice"] = "auto";
+      vlm_protocol::Reply out;
+      const std::string error = call(requestBody(messages), rng, reply, out);
+      if (!error.empty()) {
+        if (adapt(error, m.notes)) {  // asked again in the form the server takes; earlier rounds' results are gone
+          messages = conversation(obs, cap, image);
+          --round;
+          continue;
+        }
+        m.notes.push_back("vlm: " + error + " (round " + std::to_string(round + 1) + ")");
+        break;  // the fast loop keeps what earlier rounds applied, and the last valid modulation
       }
-      std::vector<ToolCall> calls;
-      std::string text;
-      Json assistant;
-      const std::string error = call(body, rng, latency, calls, text, assistant);
-      if (!error.empty()) {  // the fast loop keeps the last valid modulation
-        Modulation failed;
-        failed.notes.push_back("vlm: " + error + " (round " + std::to_string(round + 1) + ")");
-        reply.modulation = std::move(failed);
-        reply.measured_latency_s = latency;
-        return reply;
+      last_text = out.text;
+      if (out.calls.empty()) break;
+      if (json_mode_) {
+        messages.push_back({{"role", "assistant"}, {"content", out.text}});
+      } else {
+        Json assistant{{"role", "assistant"}, {"content", out.text.empty() ? Json(nullptr) : Json(out.text)}};
+        Json tc = Json::array();
+        for (const ToolCall& c : out.calls)
+          tc.push_back({{"id", c.id}, {"type", "function"}, {"function", {{"name", c.name}, {"arguments", c.arguments}}}});
+        assistant["tool_calls"] = tc;
+        messages.push_back(assistant);
       }
-      last_text = text;
-      if (calls.empty()) break;
-      messages.push_back(assistant);
       bool perception_called = false;
-      for (const ToolCall& c : calls) {
+      std::string results;
+      for (const ToolCall& c : out.calls) {
         const ToolOutcome o = dispatcher_.dispatch(c, m, obs.perception);
         perception_called = perception_called || c.name != "update_sfm_param";
-        messages.push_back({{"role", "tool"}, {"tool_call_id", c.id}, {"content", o.result}});
+        calls_summary += "\n- " + clippedForNote(c.name, 80) + "(" + clippedForNote(c.arguments, 200) + "): " + clippedForNote(o.result, 200);
+        if (json_mode_) results += "\n- " + clippedForNote(c.name, 80) + ": " + o.result;
+        else messages.push_back({{"role", "tool"}, {"tool_call_id", c.id}, {"content", o.result}});
       }
       if (config_.fire_and_forget || !perception_called) break;
+      if (json_mode_) messages.push_back({{"role", "user"}, {"content", "Results of your calls:" + results}});
     }
     m.text = last_text;
-    remember(view, last_text);
+    std::string answer = last_text.empty() ? std::string("(no words)") : last_text;
+    if (!calls_summary.empty()) answer += "\nMy calls and what they did:" + calls_summary;
+    remember({cap, image, answer});
     reply.modulation = std::move(m);
-    reply.measured_latency_s = latency;
     return reply;
   }
 
- private:
   VlmConfig config_;
   Transport transport_;
   ToolDispatcher dispatcher_;
   const std::atomic<bool>* abandon_;  // the owner is going: stop retrying
+  bool json_mode_;                    // JSON in the reply text: asked for, or the server refused tools
+  int image_turns_;                   // images a request carries at most
+  bool send_detail_;
   std::string system_prompt_;
-  std::deque<Json> history_;
+  std::deque<Turn> history_;
 };
+
 
 // ------------------------------------------------------------------------------------------
 

@@ -189,6 +189,7 @@ struct ModulationReply {
   double requested_at_s = 0.0;
   Modulation modulation;
   std::optional<double> measured_latency_s;  ///< wall seconds of a real call, when there was one
+  long prompt_tokens = 0, completion_tokens = 0;  ///< the server's `usage`, summed over the request's calls
 };
 
 class Modulator {

@@ -48,8 +48,18 @@ struct VlmConfig {
   std::string image_detail = "low";  ///< low | high | auto
   int tool_rounds = 3;             ///< rounds with perception results sent back
   bool fire_and_forget = false;    ///< LISN's single round: tool results are never sent back
-  int history = 4;                 ///< earlier view/answer pairs kept in the conversation
-  enum class Protocol { kAuto, kTools, kJsonText } protocol = Protocol::kAuto;  ///< native tool calls or JSON in the text
+  int history = 4;                 ///< earlier view/answer turns kept in the conversation (their calls and results summarised)
+  /// Images a request carries at most: the current view's and those of the latest earlier
+  /// turns; older turns go as text. vLLM takes one by default (--limit-mm-per-prompt); a
+  /// server's "at most N image(s)" error lowers it for the rest of the episode.
+  int history_images = 1;
+  /// Native tool calls (kTools), JSON in the reply text (kJsonText: the prompt gives the exact
+  /// shape, results come back as user messages, no tool-role message is sent), or kAuto: tools
+  /// until the server says it takes none, then JSON for the rest of the episode (noted).
+  enum class Protocol { kAuto, kTools, kJsonText } protocol = Protocol::kAuto;
+  /// The server family, for what the wire format cannot say (docs/servers.md): Ollama's
+  /// endpoint gets no image `detail`. Everything else is read from the server's answers.
+  enum class Server { kGeneric, kOpenAI, kVllm, kOllama, kLlamaCpp } server = Server::kGeneric;
   std::string system_prompt_file;  ///< default: tasks/prompts/<modulator|vlm_nav|vlm_social_nav>.md
   std::string record_file;         ///< when set, every exchange is appended here (JSON Lines)
   /// When set and true, calls in flight and retry waits give up at once (within 50 ms), and

@@ -103,6 +103,7 @@ struct EpisodeTiming {
   double control_step_p99_us = 0.0;
   std::size_t control_steps = 0;
   std::vector<double> slow_loop_latency_s;  ///< the measured wall latency of each reply that had one
+  long prompt_tokens = 0, completion_tokens = 0;  ///< the server's reported usage over the episode's replies
 };
 
 struct EpisodeResult {
