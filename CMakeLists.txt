@@ -82,6 +82,12 @@ if(LISN_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# The libFuzzer targets (tests/fuzz/README.md): clang only, built by the fuzz preset.
+option(LISN_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; see the fuzz preset)" OFF)
+if(LISN_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()
+
 if(LISN_INSTALL)
   install(DIRECTORY include/lisn sim/include/lisn DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(TARGETS lisn_core lisn_modulation lisn_nav lisn_sim EXPORT lisnTargets)

@@ -19,6 +19,7 @@ add_executable(lisn_tests
   test_modulation.cpp
   test_names.cpp
   test_vlm.cpp
+  test_servers.cpp
   test_navigator.cpp)
 target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json
                       PkgConfig::HTTPLIB Threads::Threads lisn_warnings)

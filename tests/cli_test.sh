@@ -143,6 +143,8 @@ check "an incomplete merge is marked interrupted" grep -q '"interrupted": true' 
 expect_exit 3 "int_INT was interrupted" merge "$tmp/int_INT" --out "$tmp/partial"
 sed -e 's/"config": {/"config": null, "was": {/' "$tmp/s1/results.json" > "$tmp/noconf.json"; mkdir -p "$tmp/noconf"; mv "$tmp/noconf.json" "$tmp/noconf/results.json"
 expect_exit 2 'expected an object with a "config" object' merge "$tmp/noconf" "$tmp/s2" --out "$tmp/bad2"
+mkdir -p "$tmp/nosuccess"; sed -e 's/"success": \(true\|false\),//' "$tmp/s2/results.json" > "$tmp/nosuccess/results.json"
+expect_exit 2 "lack a field the summary needs" merge "$tmp/s1" "$tmp/nosuccess" --out "$tmp/bad3"
 expect_exit 2 "two tasks are named 'follow_doctor'" --task follow_doctor --task follow_doctor
 check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
 

@@ -534,6 +534,39 @@ TEST_CASE("replay checks each request against the recorded one", "[vlm][hardenin
   CHECK_THROWS_WITH(lisn::ReplayModulator(empty.string()), Contains("holds no exchange"));
 }
 
+TEST_CASE("what the fuzzers found: raw bytes, numbers beyond a double, bad wrappers, deep recordings", "[vlm][hardening]") {
+  // Each was an exception out of the dispatcher or the loader, or a note of invalid UTF-8 that
+  // made the episode's files unwritable (tests/fuzz/regressions/).
+  lisn::ToolDispatcher d;
+  lisn::Modulation m;
+  static const lisn::ControllerParams params;
+  d.begin(params);
+  CHECK_FALSE(d.dispatch({"c1", "update_sfm_param", "1e999"}, m, nullptr).ok);
+  const auto wrapped = d.dispatch({"c2", "multi_tool_use.parallel", R"({"tool_uses": [5, {"recipient_name": 7}]})"}, m, nullptr);
+  CHECK_FALSE(wrapped.ok);
+  const auto raw = d.dispatch({"c3", "update_sfm_param", "\xc3"}, m, nullptr);
+  CHECK_FALSE(raw.ok);
+  CHECK_NOTHROW(json(raw.result).dump());  // valid UTF-8: a JSON file can hold it
+  CHECK(lisn::validUtf8("a\xc3(b\xed\xa0\x80\xf0\x9f\x98\x80") == "a?(b???\xf0\x9f\x98\x80");
+
+  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_vlm_fuzzed";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "big.jsonl") << R"({"status": 200, "response": "{}", "x": 1e308})" << "\n" << R"({"x": 3e308})" << "\n";
+  CHECK_THROWS_WITH(lisn::VlmRecording((dir / "big.jsonl").string()), Contains("big.jsonl:2: not a JSON line"));
+  std::ofstream(dir / "deep.jsonl") << std::string(100000, '[') << std::string(100000, ']') << "\n";
+  CHECK_THROWS_WITH(lisn::VlmRecording((dir / "deep.jsonl").string()), Contains("nested deeper than 64 levels"));
+  // A reply body "é", not JSON: the parser's message quotes the byte it stopped at, half of
+  // the é; the note stays valid UTF-8.
+  std::ofstream(dir / "raw.jsonl") << json{{"status", 200}, {"latency_s", 1.0}, {"response", "\xc3\xa9"}}.dump() << "\n";
+  lisn::ReplayModulator replay((dir / "raw.jsonl").string());
+  replay.request(observation());
+  const auto r = replay.poll();
+  REQUIRE(r);
+  REQUIRE_FALSE(r->modulation.notes.empty());
+  CHECK_THAT(r->modulation.notes[0], Contains("the reply is not valid JSON"));
+  CHECK_NOTHROW(json(r->modulation.notes[0]).dump());
+}
+
 TEST_CASE("tool calls change the robot's motion; record, replay byte-identically; the key is nowhere", "[vlm][determinism]") {
   FakeServer server;
   server.script({{200, toolCallReply("update_sfm_param", {{"param_name", "max_lin_vel"}, {"value", 0.4}}).dump()}});

@@ -94,7 +94,7 @@ std::vector<Summary> summarise(const Json& episodes) {
   std::map<std::pair<std::string, std::string>, std::vector<const Json*>> groups;
   std::vector<std::pair<std::string, std::string>> order;
   for (const Json& e : episodes) {
-    const auto key = std::make_pair(e["task"].get<std::string>(), e["method"].get<std::string>());
+    const auto key = std::make_pair(e.at("task").get<std::string>(), e.at("method").get<std::string>());
     if (!groups.count(key)) order.push_back(key);
     groups[key].push_back(&e);
   }
@@ -110,11 +110,12 @@ std::vector<Summary> summarise(const Json& episodes) {
     for (const Json* e : rows) {
       // Results written before the field existed have no "understood": not counted.
       if (e->contains("understood") && (*e)["understood"].is_boolean() && !(*e)["understood"].get<bool>()) {
-        if (s.not_understood++ == 0 && (*e)["not_understood"].is_string()) s.not_understood_reason = (*e)["not_understood"];
+        if (s.not_understood++ == 0 && e->contains("not_understood") && (*e)["not_understood"].is_string()) s.not_understood_reason = (*e)["not_understood"];
       }
-      ok += (*e)["success"].get<bool>();
-      hit += (*e)["collisions"].get<int>() > 0;
-      auto opt = [&](const char* k) { return (*e)[k].is_null() ? std::optional<double>() : std::optional<double>((*e)[k].get<double>()); };
+      // at(): a row read back by merge may lack a field (it throws; operator[] on a const row would not).
+      ok += e->at("success").get<bool>();
+      hit += e->at("collisions").get<int>() > 0;
+      auto opt = [&](const char* k) { return e->at(k).is_null() ? std::optional<double>() : std::optional<double>(e->at(k).get<double>()); };
       sm.push_back(opt("path_smoothness"));
       su.push_back(opt("subject_score"));
       re.push_back(opt("region_score"));

@@ -354,7 +354,7 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
   return result;
 }
 
-std::string metricsJson(const EpisodeMetrics& m) { return Json(m).dump(); }
+std::string metricsJson(const EpisodeMetrics& m) { return dumpJson(Json(m)); }
 
 std::string episodeJson(const EpisodeResult& r) {
   Json j;
@@ -396,7 +396,7 @@ std::string episodeJson(const EpisodeResult& r) {
     paths.push_back({{"t", p.t}, {"status", p.status}, {"path", pts}});
   }
   j["paths"] = paths;
-  return j.dump();
+  return dumpJson(j);
 }
 
 }  // namespace lisn::sim

@@ -5,6 +5,7 @@
 #include "bench_files.hpp"
 #include "bench_summary.hpp"
 #include "json_io.hpp"
+#include "lisn/modulation/tools.hpp"
 #include "lisn/nav/methods.hpp"
 #include "lisn/sim/plots.hpp"
 
@@ -76,14 +77,14 @@ std::string trajectoryJsonl(const EpisodeRecord& rec) {
     Json people = Json::object();
     for (const PersonTrack& p : rec.people) people[p.name] = {milli(p.positions[k].x()), milli(p.positions[k].y())};
     line["people"] = people;
-    out += line.dump() + "\n";
+    out += dumpJson(line) + "\n";
   }
   return out;
 }
 
 std::string slowLoopJsonl(const std::vector<ModulationEvent>& events) {
   std::string out;
-  for (const ModulationEvent& ev : events) out += Json(ev).dump() + "\n";
+  for (const ModulationEvent& ev : events) out += dumpJson(Json(ev)) + "\n";
   return out;
 }
 
@@ -121,9 +122,9 @@ std::vector<Vec2> plottedPathFromFile(const fs::path& trajectory) {
   for (std::size_t k = 0; std::getline(in, line); ++k) {
     if (k % 3 != 0) continue;
     try {
-      const Json j = Json::parse(line);
+      const Json j = parseBounded(line);
       out.emplace_back(j.at("x").get<double>(), j.at("y").get<double>());
-    } catch (const Json::exception& e) {
+    } catch (const std::exception& e) {
       throw std::runtime_error(trajectory.string() + ":" + std::to_string(k + 1) + ": not a trajectory line: " + e.what());
     }
   }
@@ -138,7 +139,7 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
   const bool written_by_runner = o.out && fs::equivalent(dir, *o.out, ec);
   const Json episodes = episodeRows(run, o.backend);
   const auto rows = summarise(episodes);
-  writeFileAtomically(dir / "results.json", resultsJson(configJson(o), run.jobs.size(), run.interrupted, episodes, rows).dump(1) + "\n");
+  writeFileAtomically(dir / "results.json", dumpJson(resultsJson(configJson(o), run.jobs.size(), run.interrupted, episodes, rows), 1) + "\n");
   writeCsv(dir / "summary.csv", rows);
   Json timing{{"wall_s", run.wall_s}, {"jobs", o.jobs}, {"episodes", episodes.size()},
               {"shard", std::to_string(o.shard + 1) + "/" + std::to_string(o.shards)}};
@@ -154,7 +155,7 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
       tokens[run.jobs[i].method].second += run.done[i]->timing.completion_tokens;
     }
   for (const auto& [m, t] : tokens) timing["tokens"][m] = {{"prompt", t.first}, {"completion", t.second}};
-  writeFileAtomically(dir / "timing.json", timing.dump(1) + "\n");
+  writeFileAtomically(dir / "timing.json", dumpJson(timing, 1) + "\n");
 
   std::map<std::string, std::vector<PlottedRun>> by_task;
   std::map<std::string, const Task*> task_of;
@@ -180,13 +181,16 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
   MergeResult result;
   for (const std::string& d : dirs) {
     const fs::path file = fs::path(d) / "results.json";
-    std::ifstream in(file);
+    std::ifstream in(file, std::ios::binary);
     if (!in) throw UsageError(file.string() + " cannot be read");
+    std::string text;
+    char chunk[1 << 16];
+    while (in.read(chunk, sizeof chunk) || in.gcount() > 0) text.append(chunk, static_cast<std::size_t>(in.gcount()));
     Json r;
     try {
-      r = Json::parse(in);
-    } catch (const std::exception& e) {
-      throw UsageError(file.string() + " is not valid JSON: " + e.what());
+      r = parseBounded(text);
+    } catch (const std::exception& e) {  // a syntax error, a number beyond a double, too deep
+      throw UsageError(file.string() + " is not valid JSON: " + clippedForNote(e.what(), 300));
     }
     if (!r.is_object() || !r.contains("config") || !r["config"].is_object() || !r.contains("episodes") || !r["episodes"].is_array())
       throw UsageError(file.string() + " is not a lisn_bench results.json (expected an object with a \"config\" object and an "
@@ -228,10 +232,11 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
   std::vector<Summary> rows;
   try {
     rows = summarise(merged);
-  } catch (const Json::exception& e) {
-    throw UsageError("the episodes of " + dirs.front() + "… lack a field the summary needs: " + e.what());
+  } catch (const std::exception& e) {
+    throw UsageError("the episodes of " + dirs.front() + "… lack a field the summary needs, or have one of the wrong type: " +
+                     clippedForNote(e.what(), 300));
   }
-  writeFileAtomically(out / "results.json", resultsJson(config, result.run_episodes, !result.complete(), merged, rows).dump(1) + "\n");
+  writeFileAtomically(out / "results.json", dumpJson(resultsJson(config, result.run_episodes, !result.complete(), merged, rows), 1) + "\n");
   writeCsv(out / "summary.csv", rows);
   return result;
 }

@@ -68,8 +68,8 @@ RunJournal::RunJournal(const fs::path& dir, const BenchOptions& o, std::size_t r
       const std::string where = file_.string() + ":" + std::to_string(line_no);
       Json j;
       try {
-        j = Json::parse(line);
-      } catch (const Json::exception& e) {
+        j = parseBounded(line);
+      } catch (const std::exception& e) {
         throw UsageError("--resume: " + where + ": not a JSON line (" + e.what() + ")");
       }
       if (line_no == 1) {
@@ -94,7 +94,7 @@ RunJournal::RunJournal(const fs::path& dir, const BenchOptions& o, std::size_t r
         ++dropped;
         continue;
       }
-      finished_[order] = j["episode"].dump();
+      finished_[order] = dumpJson(j["episode"]);
       kept.push_back(line);
     }
     if (kept.empty()) throw UsageError("--resume: " + file_.string() + " is empty: not a lisn_bench journal");
@@ -104,7 +104,7 @@ RunJournal::RunJournal(const fs::path& dir, const BenchOptions& o, std::size_t r
     const std::size_t removed = removeEarlierOutputs(dir);
     if (removed) summary_ = "removed " + std::to_string(removed) + " files an earlier run left in " + dir.string();
     if (o.resume) summary_ = "--resume: no journal in " + dir.string() + ", so every episode runs" + (removed ? "; " + summary_ : "");
-    kept.push_back(expected.dump());
+    kept.push_back(dumpJson(expected));
   }
   // Rewritten whole (without a cut line), then appended to.
   std::string text;
@@ -115,7 +115,7 @@ RunJournal::RunJournal(const fs::path& dir, const BenchOptions& o, std::size_t r
 }
 
 void RunJournal::append(std::size_t order, const Json& row) {
-  const std::string line = Json{{"order", order}, {"episode", row}}.dump() + "\n";
+  const std::string line = dumpJson(Json{{"order", order}, {"episode", row}}) + "\n";
   std::lock_guard<std::mutex> lock(mu_);
   out_ << line;
   out_.flush();

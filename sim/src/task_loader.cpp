@@ -211,10 +211,10 @@ Json readJson(const std::filesystem::path& file) {
   if (const auto size = std::filesystem::file_size(file, ec); !ec && size > kMaxFileBytes)
     throw TaskError(file.string() + ": " + std::to_string(size) + " bytes; task and scene files are limited to " +
                     std::to_string(kMaxFileBytes >> 20) + " MiB");
-  std::string text;
-  text.resize(kMaxFileBytes + 1);
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
+  std::string text;  // read in chunks: a small file must not cost a buffer of the limit's size
+  char chunk[1 << 16];
+  while (text.size() <= kMaxFileBytes && (in.read(chunk, sizeof chunk) || in.gcount() > 0))
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
   if (text.size() > kMaxFileBytes)  // a pipe or a file that grew
     throw TaskError(file.string() + ": larger than " + std::to_string(kMaxFileBytes >> 20) + " MiB, the limit of task and scene files");
   ParsePath path;
@@ -305,13 +305,23 @@ class FreeSpace {
     step_ = std::max(0.1, extent.maxCoeff() / 1000.0);
     nx_ = static_cast<int>(extent.x() / step_) + 1;
     ny_ = static_cast<int>(extent.y() / step_) + 1;
-    clearance_.resize(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_));
-    for (int j = 0; j < ny_; ++j)
-      for (int i = 0; i < nx_; ++i) clearance_[index(i, j)] = staticClearance(scene, centre(i, j));
+    // Clearance up to kCap (more than any radius needs), each edge marking only the cells
+    // within kCap of it: linear in the scene's size, where every cell against every edge was
+    // minutes for a scene of thousands of walls.
+    clearance_.assign(static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_), kCap);
+    for (const Wall& w : scene.walls) markEdge(w.a, w.b);
+    for (const SceneObject& o : scene.objects) {
+      for (std::size_t k = 0; k < o.polygon.size(); ++k) markEdge(o.polygon[k], o.polygon[(k + 1) % o.polygon.size()]);
+      forCellsAround(o.polygon, 0.0, [&](int i, int j) {
+        if (containsPoint(o.polygon, centre(i, j))) clearance_[index(i, j)] = 0.0;
+      });
+    }
   }
   // Whether `to` can be reached from `from` by a disc of `radius`.
   bool connected(const Vec2& from, const Vec2& to, double radius) {
-    const std::vector<int>& part = parts(std::max(radius - step_, step_ / 2.0));
+    // In 5 cm steps (rounded down): a file of many radii costs at most 20 labellings.
+    const double need = std::floor(std::max(radius - step_, step_ / 2.0) / 0.05) * 0.05;
+    const std::vector<int>& part = parts(std::max(need, step_ / 2.0));
     const int a = part[cellOf(from)], b = part[cellOf(to)];
     return a >= 0 && a == b;
   }
@@ -325,6 +335,31 @@ class FreeSpace {
     const int j = std::clamp(static_cast<int>(std::lround((p.y() - scene_.bounds_min.y()) / step_)), 0, ny_ - 1);
     return index(i, j);
   }
+  static constexpr double kCap = 1.5;  // m: above the largest radius (1 m) a pedestrian may have
+
+  // Calls f(i, j) for every cell within `margin` of the bounding box of `points`.
+  template <class F>
+  void forCellsAround(const std::vector<Vec2>& points, double margin, F&& f) const {
+    Vec2 lo = points.front(), hi = points.front();
+    for (const Vec2& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    const int i0 = std::max(0, static_cast<int>(std::floor((lo.x() - margin - scene_.bounds_min.x()) / step_)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((lo.y() - margin - scene_.bounds_min.y()) / step_)));
+    const int i1 = std::min(nx_ - 1, static_cast<int>(std::ceil((hi.x() + margin - scene_.bounds_min.x()) / step_)));
+    const int j1 = std::min(ny_ - 1, static_cast<int>(std::ceil((hi.y() + margin - scene_.bounds_min.y()) / step_)));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) f(i, j);
+  }
+  void markEdge(const Vec2& a, const Vec2& b) {
+    const Vec2 ab = b - a;
+    const double len2 = ab.squaredNorm();
+    forCellsAround({a, b}, kCap, [&](int i, int j) {
+      const Vec2 p = centre(i, j);
+      const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      double& c = clearance_[index(i, j)];
+      c = std::min(c, (a + t * ab - p).norm());
+    });
+  }
+
   // The connected parts of the free cells for one clearance, by flood fill (-1: not free).
   const std::vector<int>& parts(double need) {
     if (const auto it = parts_.find(need); it != parts_.end()) return it->second;

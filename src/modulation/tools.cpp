@@ -4,6 +4,8 @@
 // a message the model can act on, changing nothing.
 #include "lisn/modulation/tools.hpp"
 
+#include "json_limits.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -29,14 +31,14 @@ std::string num(double v) {
 // Arguments as an object: a JSON object, or a JSON string holding one (double-encoded).
 bool parseArguments(const std::string& text, Json& out, std::string& error) {
   try {
-    out = text.empty() ? Json::object() : Json::parse(text);
-    if (out.is_string()) out = Json::parse(out.get<std::string>());
-  } catch (const Json::parse_error& e) {
-    error = std::string("arguments are not valid JSON (") + e.what() + ")";
+    out = text.empty() ? Json::object() : json_limits::parse(text);
+    if (out.is_string()) out = json_limits::parse(out.get<std::string>());
+  } catch (const std::exception& e) {  // a syntax error, a number beyond a double, too deep
+    error = "arguments are not valid JSON (" + clippedForNote(e.what(), 200) + ")";
     return false;
   }
   if (!out.is_object()) {
-    error = "arguments must be a JSON object, got " + out.dump();
+    error = "arguments must be a JSON object, got " + clippedForNote(out.dump(), 80);
     return false;
   }
   return true;
@@ -451,8 +453,9 @@ ToolOutcome ToolDispatcher::dispatch(const ToolCall& call, Modulation& m, Percep
     bool all_ok = true;
     int k = 0;
     for (const Json& use : args["tool_uses"]) {
-      ToolCall inner{call.id + "." + std::to_string(k++), use.value("recipient_name", ""),
-                     use.contains("parameters") ? use["parameters"].dump() : "{}"};
+      const bool named = use.is_object() && use.contains("recipient_name") && use["recipient_name"].is_string();
+      ToolCall inner{call.id + "." + std::to_string(k++), named ? use["recipient_name"].get<std::string>() : "",
+                     use.is_object() && use.contains("parameters") ? use["parameters"].dump() : "{}"};
       const ToolOutcome r = dispatch(inner, m, perception);
       all_ok = all_ok && r.ok;
       results += (results.empty() ? "" : "\n") + inner.name + ": " + r.result;

@@ -26,6 +26,7 @@
 #include "lisn/core/encoding.hpp"
 #include "lisn/core/random.hpp"
 #include "lisn/modulation/rules.hpp"
+#include "json_limits.hpp"
 #include "vlm_protocol.hpp"
 
 namespace lisn {
@@ -494,7 +495,7 @@ struct VlmModulator::Impl {
               {"latency_s", r.latency_s}, {"response", r.body}, {"error", r.error}};
     if (r.retry_after_s) line["retry_after_s"] = *r.retry_after_s;
     std::ofstream out(config.record_file, std::ios::app);
-    out << line.dump() << "\n";
+    out << line.dump(-1, ' ', false, Json::error_handler_t::replace) << "\n";  // a body of raw bytes stays recordable
     out.flush();
     if (!out) {
       std::lock_guard<std::mutex> lock(mu);
@@ -570,9 +571,9 @@ VlmRecording::VlmRecording(const std::string& record_file) : impl_(std::make_uni
   for (int n = 1; std::getline(in, line); ++n) {
     if (line.empty()) continue;
     try {
-      impl_->lines.push_back(Json::parse(line));
-    } catch (const Json::parse_error& e) {
-      throw std::runtime_error(record_file + ":" + std::to_string(n) + ": not a JSON line (" + e.what() + ")");
+      impl_->lines.push_back(json_limits::parse(line));
+    } catch (const std::exception& e) {  // a syntax error, a number beyond a double, too deep
+      throw std::runtime_error(record_file + ":" + std::to_string(n) + ": not a JSON line (" + clippedForNote(e.what(), 200) + ")");
     }
     if (!impl_->lines.back().is_object())
       throw std::runtime_error(record_file + ":" + std::to_string(n) + ": expected an object (one exchange), got " +

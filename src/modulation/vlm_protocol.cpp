@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "vlm_protocol.hpp"
 
+#include "json_limits.hpp"
 #include "lisn/core/controller_params.hpp"
 
 #include <algorithm>
@@ -40,8 +41,8 @@ void hermesCalls(const std::string& text, int& synthesised, std::vector<ToolCall
     const std::size_t end = text.find(kClose, start);
     if (end == std::string::npos) break;
     try {
-      readCallObject(Json::parse(text.substr(start, end - start)), synthesised, calls);
-    } catch (const Json::exception&) {
+      readCallObject(json_limits::parse(text.substr(start, end - start)), synthesised, calls);
+    } catch (const std::exception&) {
       // a block that is not JSON: no call from it
     }
     at = end + kClose.size();
@@ -54,10 +55,10 @@ void jsonTextCalls(const std::string& text, int& synthesised, std::vector<ToolCa
   const auto a = text.find('{'), b = text.rfind('}');
   if (a == std::string::npos || b == std::string::npos || b <= a) return;
   try {
-    const Json inner = Json::parse(text.substr(a, b - a + 1));
+    const Json inner = json_limits::parse(text.substr(a, b - a + 1));
     if (inner.is_object() && inner.contains("tool_calls") && inner["tool_calls"].is_array())
       for (const Json& c : inner["tool_calls"]) readCallObject(c, synthesised, calls);
-  } catch (const Json::exception&) {
+  } catch (const std::exception&) {
     // prose that happens to contain braces: no calls
   }
 }
@@ -67,10 +68,10 @@ void jsonTextCalls(const std::string& text, int& synthesised, std::vector<ToolCa
 std::string parseReply(const std::string& body, int status, Reply& out) {
   Json j;
   try {
-    j = Json::parse(body);
-  } catch (const Json::parse_error& e) {
+    j = json_limits::parse(body);
+  } catch (const std::exception& e) {  // a syntax error, a number beyond a double, too deep
     if (status >= 400) return "HTTP " + std::to_string(status) + " with a body that is not JSON: " + clippedForNote(body, 200);
-    return std::string("the reply is not valid JSON (") + e.what() + ")";
+    return "the reply is not valid JSON (" + clippedForNote(e.what(), 200) + ")";
   }
   if (j.is_object() && j.contains("error")) {  // OpenAI-style, also with HTTP 200 (LM Studio)
     const Json& e = j["error"];

@@ -32,11 +32,38 @@ namespace lisn {
 /// `s` for a note or a tool result: at most `max` bytes, the rest counted ("… (51200000 bytes
 /// in all)"), so that a 50 MB token from a server does not become a 50 MB note. Cuts at a
 /// UTF-8 character boundary.
+/// `s` as well-formed UTF-8: each byte that does not start or continue a valid character
+/// becomes '?' (a server's raw bytes, quoted by a parser's message, must not make the run's
+/// JSON files unwritable).
+inline std::string validUtf8(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    bool ok = n > 0 && i + n <= s.size() && !(n == 2 && c < 0xC2) && !(n == 4 && c > 0xF4);
+    for (std::size_t k = 1; ok && k < n; ++k) ok = (static_cast<unsigned char>(s[i + k]) & 0xC0) == 0x80;
+    if (ok && n == 3) {  // no overlong form, no surrogate
+      const auto d = static_cast<unsigned char>(s[i + 1]);
+      ok = !(c == 0xE0 && d < 0xA0) && !(c == 0xED && d >= 0xA0);
+    }
+    if (ok && n == 4) {
+      const auto d = static_cast<unsigned char>(s[i + 1]);
+      ok = !(c == 0xF0 && d < 0x90) && !(c == 0xF4 && d >= 0x90);
+    }
+    if (ok) out.append(s.substr(i, n)), i += n;
+    else out += '?', ++i;
+  }
+  return out;
+}
+
+/// At most `max` bytes of `s` for a note (whole characters, valid UTF-8), saying how long the
+/// whole was.
 inline std::string clippedForNote(std::string_view s, std::size_t max = 300) {
-  if (s.size() <= max) return std::string(s);
+  if (s.size() <= max) return validUtf8(s);
   std::size_t n = max;
   while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;  // not inside a character
-  return std::string(s.substr(0, n)) + "… (" + std::to_string(s.size()) + " bytes in all)";
+  return validUtf8(s.substr(0, n)) + "… (" + std::to_string(s.size()) + " bytes in all)";
 }
 
 struct ToolCall {
@@ -47,7 +74,7 @@ struct ToolCall {
 
 /// The safety envelope every tool call is held to (docs/reference.md §2–§4).
 struct SafetyEnvelope {
-  double max_weight_step = 5.0;   ///< sfm_*_weight may change by at most this per update
+  double max_weight_step = 5.0;   ///< sfm_*_weight may change by at most this per call (calls of one update chain)
   double hw_max_linear = 2.0;     ///< the robot's |v| limit, m/s: max_lin_vel is capped to it
   double hw_max_angular = 4.0;    ///< the robot's |ω| limit, rad/s: max_rot_vel is capped to it
   /// The follow band's bounds, m; d_max_hi is held to SocialEntityLimits::kMaxBandDistance
