@@ -121,6 +121,15 @@ class FamilyServer {
   std::vector<json> requests_;
 };
 
+// An observation with the default controller parameters.
+lisn::Observation observation(const std::string& instruction) {
+  static const lisn::ControllerParams params;
+  lisn::Observation obs;
+  obs.instruction = instruction;
+  obs.params = &params;
+  return obs;
+}
+
 struct MethodCase {
   const char* method;
   lisn::VlmConfig::Method vlm_method;
@@ -216,11 +225,7 @@ TEST_CASE("the prompt quotes the parameters' real defaults and the robot's limit
   cfg.endpoint = server.endpoint();
   cfg.model = "fake";
   lisn::VlmModulator vlm(cfg);
-  static const lisn::ControllerParams params;
-  lisn::Observation obs;
-  obs.instruction = "Go to the desk.";
-  obs.params = &params;
-  vlm.request(obs);
+  vlm.request(observation("Go to the desk."));
   REQUIRE(vlm.wait());
   const std::string system = server.requests().at(0)["messages"][0]["content"].get<std::string>();
   CHECK_THAT(system, Contains("max_lin_vel: default 2 m/s, range [0, 10] (the robot is capped at 2 m/s)"));
@@ -252,11 +257,7 @@ TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][s
     cfg.model = "fake";
     cfg.retries = 0;
     lisn::VlmModulator vlm(cfg);
-    static const lisn::ControllerParams params;
-    lisn::Observation obs;
-    obs.instruction = "Follow the doctor.";
-    obs.params = &params;
-    vlm.request(obs);
+    vlm.request(observation("Follow the doctor."));
     const auto reply = vlm.wait();
     REQUIRE(reply);
     REQUIRE(reply->modulation.params.size() == 1);

@@ -391,6 +391,18 @@ TEST_CASE("a reply of the wrong shape is a note, never a crash: the run goes on"
   }
 }
 
+namespace {
+// A client of `server` with a 60 s timeout that `cancel` cuts short.
+lisn::VlmConfig cancellable(const StallingServer& server, const std::atomic<bool>& cancel) {
+  lisn::VlmConfig cfg;
+  cfg.endpoint = server.endpoint();
+  cfg.model = "fake";
+  cfg.timeout_s = 60.0;
+  cfg.cancel = &cancel;
+  return cfg;
+}
+}  // namespace
+
 TEST_CASE("a call is bounded as a whole: headers dripped for ever are cut at the deadline; a cancel cuts at once", "[vlm][hardening]") {
   SECTION("headers a byte every 100 ms, each within the read timeout") {
     StallingServer server(StallingServer::Mode::kDripHeaders);
@@ -409,12 +421,7 @@ TEST_CASE("a call is bounded as a whole: headers dripped for ever are cut at the
   SECTION("a silent server and a cancel: the call ends on the cancel, not its 60 s timeout") {
     StallingServer server(StallingServer::Mode::kSilent);
     std::atomic<bool> cancel{false};
-    lisn::VlmConfig cfg;
-    cfg.endpoint = server.endpoint();
-    cfg.model = "fake";
-    cfg.timeout_s = 60.0;
-    cfg.cancel = &cancel;
-    lisn::VlmModulator vlm(cfg);
+    lisn::VlmModulator vlm(cancellable(server, cancel));
     vlm.request(observation());
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     cancel = true;
@@ -430,12 +437,7 @@ TEST_CASE("a call is bounded as a whole: headers dripped for ever are cut at the
   SECTION("a cancelled episode throws EpisodeCancelled instead of running on") {
     StallingServer server(StallingServer::Mode::kSilent);
     std::atomic<bool> cancel{false};
-    lisn::VlmConfig cfg;
-    cfg.endpoint = server.endpoint();
-    cfg.model = "fake";
-    cfg.timeout_s = 60.0;
-    cfg.cancel = &cancel;
-    lisn::VlmModulator vlm(cfg);
+    lisn::VlmModulator vlm(cancellable(server, cancel));
     lisn::sim::EpisodeConfig ecfg;
     ecfg.cancel = &cancel;
     ecfg.max_time_s = 5.0;
