@@ -14,6 +14,9 @@
 #include <httplib.h>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
+#include <filesystem>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -265,5 +268,68 @@ TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][s
     CHECK_THAT(reply->modulation.notes.back(), Contains("overloaded") && Contains("(round 2)"));
   }
   fake.stop();
+  t.join();
+}
+
+TEST_CASE("--cache: a rerun of an episode makes no call and gives the same episode", "[vlm][servers]") {
+  FamilyServer server({"OpenAI", lisn::VlmConfig::Server::kOpenAI, 0, Family::Tools::kNative, false, true});
+  const auto cache = std::filesystem::temp_directory_path() / "lisn_test_cache";
+  std::filesystem::remove_all(cache);
+  lisn::VlmConfig cfg;
+  cfg.endpoint = server.endpoint();
+  cfg.model = "fake";
+  cfg.cache_dir = cache.string();
+  lisn::sim::EpisodeConfig ecfg;
+  ecfg.max_time_s = 12.0;
+  ecfg.encode_view = true;
+  const auto task = lisn::sim::findTask("reception_desk");
+  long prompt_tokens = 0, completion_tokens = 0;
+  auto run = [&] {
+    lisn::VlmModulator vlm(cfg);
+    const auto r = lisn::sim::runEpisode(task, 0, 0, 0, &vlm, ecfg);
+    prompt_tokens = r.timing.prompt_tokens;
+    completion_tokens = r.timing.completion_tokens;
+    return lisn::sim::episodeJson(r);
+  };
+  const std::string first = run();
+  const std::size_t calls = server.requests().size();
+  REQUIRE(calls >= 2);
+  // The fake OpenAI reports 1200 prompt and 30 completion tokens a reply: summed for timing.json.
+  CHECK(prompt_tokens == 1200 * static_cast<long>(calls));
+  CHECK(completion_tokens == 30 * static_cast<long>(calls));
+  CHECK(first.find("max_lin_vel=0.6") != std::string::npos);
+  CHECK(run() == first);
+  CHECK(server.requests().size() == calls);  // every request answered from the cache
+}
+
+TEST_CASE("--max-inflight caps the calls in flight across modulators", "[vlm][servers]") {
+  httplib::Server slow;
+  std::atomic<int> now{0}, most{0};
+  slow.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
+    const int n = ++now;
+    for (int m = most.load(); n > m && !most.compare_exchange_weak(m, n);) {
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    --now;
+    res.set_content(R"({"choices": [{"message": {"role": "assistant", "content": "ok"}}]})", "application/json");
+  });
+  const int port = slow.bind_to_any_port("127.0.0.1");
+  std::thread t([&] { slow.listen_after_bind(); });
+  while (!slow.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  auto concurrent = [&](int cap) {
+    most = 0;
+    lisn::VlmConfig cfg;
+    cfg.endpoint = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    cfg.model = "fake";
+    cfg.max_inflight = cap;
+    std::vector<std::unique_ptr<lisn::VlmModulator>> vlms;
+    for (int k = 0; k < 3; ++k) vlms.push_back(std::make_unique<lisn::VlmModulator>(cfg));
+    for (auto& v : vlms) v->request(observation("Go to the desk."));
+    for (auto& v : vlms) CHECK(v->wait());
+    return most.load();
+  };
+  CHECK(concurrent(1) == 1);
+  CHECK(concurrent(0) >= 2);  // without the cap they overlap (each call takes 300 ms)
+  slow.stop();
   t.join();
 }

@@ -124,6 +124,16 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
     } else if (a == "--max-tokens") o.vlm.max_tokens = parseInt(a, value(), 1, 1000000);
     else if (a == "--temperature") o.vlm.temperature = parseDouble(a, value(), 0.0, 2.0);
     else if (a == "--tool-rounds") o.vlm.tool_rounds = parseInt(a, value(), 1, 20);
+    else if (a == "--max-inflight") o.vlm.max_inflight = parseInt(a, value(), 0, 10000);
+    else if (a == "--cache") {
+      o.vlm.cache_dir = value();
+      if (o.vlm.cache_dir.empty()) throw UsageError("--cache needs a directory, got an empty name");
+    } else if (a == "--price") {
+      const std::string v = value();
+      const auto comma = v.find(',');
+      if (comma == std::string::npos) throw UsageError("--price expects PROMPT,COMPLETION in USD per million tokens, e.g. 2.5,10, got '" + v + "'");
+      o.price_per_mtok = {parseDouble("--price", v.substr(0, comma), 0.0, 1e6), parseDouble("--price", v.substr(comma + 1), 0.0, 1e6)};
+    }
     else if (a == "--clock") {
       const std::string v = value();
       if (v != "lockstep" && v != "realtime") throw UsageError("--clock expects lockstep or realtime, got '" + v + "'");
@@ -222,6 +232,11 @@ options:
   --image-detail D  low (default) | high | auto
   --max-tokens N    per reply (default 1000)      --temperature T  in [0, 2] (default 0)
   --tool-rounds N   rounds with perception results sent back (default 3)
+  --max-inflight N  calls to the model in flight at once, across --jobs (default 0: no cap)
+  --cache DIR       answer a request made before from DIR (by its content) without a call:
+                    a rerun of a sweep costs nothing and gives the same results
+  --price P,C       USD per million prompt and completion tokens: timing.json estimates the
+                    run's cost from the server's usage                 e.g. --price 2.5,10
   --fire-and-forget LISN's single round: perception results are not sent back
   --timeout S       per HTTP call: its reply complete within S seconds (default 60)
   --clock C         lockstep (default: the sim waits for each reply and applies it at

@@ -154,7 +154,12 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
       tokens[run.jobs[i].method].first += run.done[i]->timing.prompt_tokens;
       tokens[run.jobs[i].method].second += run.done[i]->timing.completion_tokens;
     }
-  for (const auto& [m, t] : tokens) timing["tokens"][m] = {{"prompt", t.first}, {"completion", t.second}};
+  for (const auto& [m, t] : tokens) {
+    timing["tokens"][m] = {{"prompt", t.first}, {"completion", t.second}};
+    if (o.price_per_mtok)  // an estimate: the server's usage at the prices the user gave
+      timing["cost_usd_estimate"][m] = (static_cast<double>(t.first) * o.price_per_mtok->first +
+                                        static_cast<double>(t.second) * o.price_per_mtok->second) / 1e6;
+  }
   writeFileAtomically(dir / "timing.json", dumpJson(timing, 1) + "\n");
 
   std::map<std::string, std::vector<PlottedRun>> by_task;

@@ -18,6 +18,7 @@
 #include <condition_variable>
 #include <cstdlib>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <sstream>
@@ -69,6 +70,7 @@ void validateVlmConfig(const VlmConfig& c) {
       c.history_images < 1 || !(c.temperature >= 0.0 && c.temperature <= 2.0))
     throw Error("timeout must be > 0, retries ≥ 0, tool rounds ≥ 1, history ≥ 0, history images ≥ 1, max tokens ≥ 1, max reply "
                 "bytes ≥ 1, temperature in [0, 2]");
+  if (c.max_inflight < 0) throw Error("--max-inflight must be ≥ 0 (0: no cap), got " + std::to_string(c.max_inflight));
   if (c.image_detail != "low" && c.image_detail != "high" && c.image_detail != "auto")
     throw Error("--image-detail expects low, high or auto, got '" + c.image_detail + "'");
 }
@@ -351,6 +353,41 @@ class Exchange {
 
 // ------------------------------------------------------------------------------------------
 
+namespace {
+
+// The cap on calls in flight across every VlmModulator of the process (--max-inflight, for a
+// --jobs sweep against a server that takes few at a time).
+class InflightGate {
+ public:
+  // Waits for a slot (limit 0: no cap); false when `stop` says to give up.
+  bool acquire(int limit, const std::function<bool()>& stop) {
+    std::unique_lock<std::mutex> lock(mu_);
+    while (limit > 0 && in_flight_ >= limit) {
+      if (stop()) return false;
+      cv_.wait_for(lock, std::chrono::milliseconds(50));
+    }
+    ++in_flight_;
+    return true;
+  }
+  void release() {
+    std::lock_guard<std::mutex> lock(mu_);
+    --in_flight_;
+    cv_.notify_one();
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int in_flight_ = 0;
+};
+
+InflightGate& inflightGate() {
+  static InflightGate gate;
+  return gate;
+}
+
+}  // namespace
+
 struct VlmModulator::Impl {
   VlmConfig config;
   std::unique_ptr<Exchange> exchange;
@@ -395,7 +432,66 @@ struct VlmModulator::Impl {
   // decompression). A watchdog thread cuts the socket (httplib's stop()) at the deadline, when
   // the modulator is being destroyed, or on config.cancel, within 50 ms: a blocking read does
   // not wait for its own timeout.
+  // A request through the cache (--cache: a response kept by the request's content is served
+  // again without a call), the cap on calls in flight across the process (--max-inflight),
+  // the key scrubbed, the exchange recorded.
   HttpResult post(const std::string& body) {
+    const std::filesystem::path cached = cacheFile(body);
+    std::optional<HttpResult> hit = cached.empty() ? std::nullopt : readCache(cached);
+    HttpResult r;
+    if (hit) {
+      r = std::move(*hit);
+    } else if (!inflightGate().acquire(config.max_inflight, [&] { return abandon.load() || (config.cancel && config.cancel->load()); })) {
+      r.error = "interrupted while waiting for a free request slot (--max-inflight)";
+    } else {
+      r = send(body);
+      inflightGate().release();
+      scrubKey(r);
+      if (!cached.empty() && r.status == 200 && r.error.empty()) writeCache(cached, r);
+    }
+    if (!config.record_file.empty()) record(body, r);
+    return r;
+  }
+
+  // The cache file of a request: two 64-bit digests of the endpoint and the body (the body
+  // names the model); empty without --cache.
+  std::filesystem::path cacheFile(const std::string& body) const {
+    if (config.cache_dir.empty()) return {};
+    const std::string keyed = config.endpoint + "\n" + body;
+    char name[48];
+    std::snprintf(name, sizeof name, "%016llx%016llx.json", static_cast<unsigned long long>(hashString(keyed)),
+                  static_cast<unsigned long long>(hashString(std::to_string(keyed.size()) + keyed)));
+    return std::filesystem::path(config.cache_dir) / name;
+  }
+  static std::optional<HttpResult> readCache(const std::filesystem::path& file) {
+    std::ifstream in(file, std::ios::binary);
+    if (!in) return std::nullopt;
+    try {
+      std::stringstream text;
+      text << in.rdbuf();
+      const Json j = json_limits::parse(text.str());
+      HttpResult r;
+      r.status = j.at("status").get<int>();
+      r.body = j.at("response").get<std::string>();
+      r.latency_s = j.at("latency_s").get<double>();  // the call's: --latency modulator=model reproduces
+      return r;
+    } catch (const std::exception&) {
+      return std::nullopt;  // a damaged entry is a miss; the call rewrites it
+    }
+  }
+  void writeCache(const std::filesystem::path& file, const HttpResult& r) {
+    std::error_code ec;
+    std::filesystem::create_directories(file.parent_path(), ec);
+    const std::filesystem::path tmp = file.string() + ".partial" + std::to_string(reinterpret_cast<std::uintptr_t>(this));
+    {
+      std::ofstream out(tmp, std::ios::binary);
+      out << Json{{"status", r.status}, {"latency_s", r.latency_s}, {"response", r.body}}.dump(-1, ' ', false, Json::error_handler_t::replace);
+      if (!out) return;  // a cache that cannot be written is only a slower run
+    }
+    std::filesystem::rename(tmp, file, ec);  // whole or not at all, whichever job writes it
+  }
+
+  HttpResult send(const std::string& body) {
     HttpResult r;
     httplib::Client cli(host);
     const auto secs = static_cast<time_t>(config.timeout_s);
@@ -472,8 +568,6 @@ struct VlmModulator::Impl {
         }
       }
     }
-    scrubKey(r);
-    if (!config.record_file.empty()) record(body, r);
     return r;
   }
 

@@ -62,6 +62,11 @@ struct VlmConfig {
   enum class Server { kGeneric, kOpenAI, kVllm, kOllama, kLlamaCpp } server = Server::kGeneric;
   std::string system_prompt_file;  ///< default: tasks/prompts/<modulator|vlm_nav|vlm_social_nav>.md
   std::string record_file;         ///< when set, every exchange is appended here (JSON Lines)
+  /// When set, a folder of responses by request content: a request made before (same
+  /// endpoint, same body) is answered from it without a call, with the latency it had; only
+  /// HTTP 200 replies are kept. A rerun of a sweep costs nothing and gives the same results.
+  std::string cache_dir;
+  int max_inflight = 0;            ///< calls in flight at once across the process; 0: no cap
   /// When set and true, calls in flight and retry waits give up at once (within 50 ms), and
   /// no new call starts: a program's Ctrl-C (lisn_bench points it at its signal flag).
   const std::atomic<bool>* cancel = nullptr;

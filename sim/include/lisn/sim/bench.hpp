@@ -49,6 +49,7 @@ struct BenchOptions {
   bool check = false;                       ///< --check: test the tasks' feasibility, run nothing
   bool resume = false;                      ///< --resume: keep the episodes an earlier run finished in `out`
   std::shared_ptr<VlmRecording> recording;  ///< --backend replay
+  std::optional<std::pair<double, double>> price_per_mtok;  ///< --price: USD per million prompt, completion tokens
 
   /// The slow loop's latency of `method`: the --latency given, else the method's default.
   [[nodiscard]] double latencyOf(const std::string& method) const;
