@@ -260,6 +260,8 @@ TEST_CASE("marks follow what perception has: dropped after 1 s out of view, back
   const lisn::TrackedObject seen[] = {{5, Vec2(6, 6)}};
   nav.apply(reply(m), {.robot = robot, .tracks = seen});
   REQUIRE(nav.costmap().social().entity(5) != nullptr);
+  // The slow loop is told what is marked (the entity's defaults: cost 254, radius 1 m).
+  CHECK(nav.report(0.0).describe(0.0) == "No goal: the robot holds its position.\nMarked on the costmap: #5 (cost 254, radius 1.0 m).\n");
   nav.tick({.time_s = 0.9, .robot = robot});  // out of view 0.9 s: kept, where last seen
   REQUIRE(nav.costmap().social().entity(5) != nullptr);
   CHECK(nav.costmap().social().entity(5)->position == Vec2(6, 6));

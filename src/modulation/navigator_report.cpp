@@ -59,6 +59,14 @@ std::string NavigatorReport::describe(double now_s) const {
     out += r;
     out += ".\n";
   }
+  if (!marked.empty()) {
+    out += "Marked on the costmap:";
+    for (const std::string& m : marked) {
+      out += " ";
+      out += m;
+    }
+    out += ".\n";
+  }
   return out;
 }
 

@@ -2,6 +2,7 @@
 #include "lisn/nav/navigator.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -334,6 +335,12 @@ NavigatorReport Navigator::report(double now_s) const {
   if (explorer_.active() && watch_) r.watching = watch_->id;
   for (const RegionMark& mark : costmap_.regions().marks())
     r.regions.push_back(std::string(mark.mode == RegionMode::kAvoid ? "avoid: " : "prefer: ") + mark.label);
+  for (const SocialEntity& mark : marks_) {
+    if (mark.band) continue;  // the follow target, described as such
+    char text[96];
+    std::snprintf(text, sizeof text, "#%d (cost %.0f, radius %.1f m)", mark.id, mark.cost_value, mark.inflation_radius);
+    r.marked.emplace_back(text);
+  }
   return r;
 }
 

@@ -156,6 +156,9 @@ struct NavigatorReport {
   std::optional<std::string> exploring; ///< what explore mode looks for, when it is on
   std::optional<int> watching;          ///< explore mode: the person faced until the view that showed them is answered
   std::vector<std::string> regions;     ///< the marked regions, "avoid: Forbidden Zone 5"
+  /// The people and objects marked on the social costmap (not the follow target's band), by
+  /// track id, with their cost and radius: "#3 (cost 254, radius 1.5 m)".
+  std::vector<std::string> marked;
   /// One line per fact, for the model ("Follow target doctor (#3): not in view since 12.4 s,
   /// last seen at (-15.0, 5.1).").
   [[nodiscard]] std::string describe(double now_s) const;
