@@ -246,8 +246,27 @@ cp -a "$part" "$tmp/interrupted"
 
 # Requeue: the same script again, with --resume. Slurm delays a requeued job's start by two
 # minutes (its BeginTime); StartTime=now lifts that.
-scontrol requeue "$task" || fail "scontrol requeue $task failed"
-scontrol update JobId="$task" StartTime=now || fail "cannot set $task's StartTime"
+# slurmd refuses, for a short while, to launch a job id it has just killed ("Job N already
+# killed, do not launch batch job"; the task then ends FAILED with ExitCode 1:0 at once): such a
+# refused launch is requeued again, a few seconds later, at most five times.
+requeue() {
+  scontrol requeue "$task" || fail "scontrol requeue $task failed"
+  scontrol update JobId="$task" StartTime=now || fail "cannot set $task's StartTime"
+}
+requeue
+ended() { case "$(state "$task")" in PENDING | CONFIGURING | RUNNING | COMPLETING | REQUEUED | "") return 1 ;; esac; }
+for attempt in 1 2 3 4 5; do
+  sleep 1
+  wait_for 300 ended || break
+  if [ "$(state "$task")" = FAILED ] && [ "$(field "$task" ExitCode)" = 1:0 ] &&
+     grep -q "already killed, do not launch batch job" "$tmp/log/slurmd.log"; then
+    echo "slurmd refused to relaunch $task so soon after killing it (attempt $attempt): requeued again"
+    sleep 3
+    requeue
+  else
+    break
+  fi
+done
 
 all_done() { [ -z "$(squeue -h -j "$jobid" 2>/dev/null)" ]; }
 wait_for 300 all_done || fail "the array was not done after 300 s: $(squeue -h -j "$jobid" -o '%i %T %r' | tr '\n' ' ')"
@@ -258,7 +277,7 @@ for ((i = 1; i <= shards; i++)); do
   [ "$(journalled "$tmp/sweep/part$i")" -eq "$(shard_size "$i")" ] ||
     fail "part$i journalled $(journalled "$tmp/sweep/part$i") episodes, not $(shard_size "$i")"
 done
-[ "$(field "$task" Restarts)" = 1 ] || fail "$task restarted $(field "$task" Restarts) times, not once"
+[ "$(field "$task" Restarts)" -ge 1 ] || fail "$task restarted $(field "$task" Restarts) times, not at least once"
 # Resumed, not rerun: the requeued run kept the episodes journalled at the SIGTERM (it says
 # so on stderr, in the task's output file, which the requeued run appends to), and the
 # journal as it was then is still there, first, unchanged.

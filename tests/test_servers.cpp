@@ -271,7 +271,7 @@ TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][s
   t.join();
 }
 
-TEST_CASE("--cache: a rerun of an episode makes no call and gives the same episode", "[vlm][servers]") {
+TEST_CASE("the response cache: a rerun of an episode makes no call and gives the same episode", "[vlm][servers]") {
   FamilyServer server({"OpenAI", lisn::VlmConfig::Server::kOpenAI, 0, Family::Tools::kNative, false, true});
   const auto cache = std::filesystem::temp_directory_path() / "lisn_test_cache";
   std::filesystem::remove_all(cache);
@@ -302,7 +302,7 @@ TEST_CASE("--cache: a rerun of an episode makes no call and gives the same episo
   CHECK(server.requests().size() == calls);  // every request answered from the cache
 }
 
-TEST_CASE("--max-inflight caps the calls in flight across modulators", "[vlm][servers]") {
+TEST_CASE("the in-flight cap (max_inflight) holds across modulators", "[vlm][servers]") {
   httplib::Server slow;
   std::atomic<int> now{0}, most{0};
   slow.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
