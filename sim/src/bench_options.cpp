@@ -6,7 +6,6 @@
 #include "lisn/sim/task_loader.hpp"
 
 #include <algorithm>
-#include <cstdint>
 #include <string>
 #include <thread>
 #include <vector>
@@ -42,26 +41,6 @@ double parseDouble(const std::string& flag, const std::string& v, double lo, dou
   }
 }
 
-// Whether `s` is well-formed UTF-8 (RFC 3629): a task's name goes into results.json, and JSON
-// text is UTF-8.
-bool validUtf8(const std::string& s) {
-  for (std::size_t i = 0; i < s.size();) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
-    if (n == 0 || i + n > s.size()) return false;
-    std::uint32_t cp = n == 1 ? c : c & (0x7F >> n);
-    for (std::size_t k = 1; k < n; ++k) {
-      const auto d = static_cast<unsigned char>(s[i + k]);
-      if ((d >> 6) != 0x2) return false;
-      cp = (cp << 6) | (d & 0x3F);
-    }
-    const std::uint32_t least[5] = {0, 0, 0x80, 0x800, 0x10000};
-    if (cp < least[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;  // overlong, too big, a surrogate
-    i += n;
-  }
-  return true;
-}
-
 }  // namespace
 
 BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
@@ -82,7 +61,8 @@ BenchOptions parseBenchArgs(const std::vector<std::string>& args) {
         if (extra.empty()) throw UsageError("--task extra: no extra tasks in " + (defaultTasksDir() / "extra").string());
         o.tasks.insert(o.tasks.end(), extra.begin(), extra.end());
       } else {
-        if (!validUtf8(v)) throw UsageError("--task: the name or path is not valid UTF-8 (results.json could not hold it): rename the file");
+        // A task's name goes into results.json, and JSON text is UTF-8.
+        if (validUtf8(v) != v) throw UsageError("--task: the name or path is not valid UTF-8 (results.json could not hold it): rename the file");
         o.tasks.push_back(v);
       }
     } else if (a == "--method") {
