@@ -69,6 +69,27 @@ target_link_libraries(lisn_nav PUBLIC lisn_modulation PRIVATE $<BUILD_INTERFACE:
 
 add_subdirectory(sim)
 
+# The `lisn` Python package (src/python, docs/python.md): pybind11 over lisn::sim.
+option(LISN_BUILD_PYTHON "Build the lisn Python package (pybind11)" ${PROJECT_IS_TOP_LEVEL})
+if(LISN_BUILD_PYTHON)
+  # Debian's python3, where python3-numpy and python3-pytest are, unless a virtualenv is active
+  # or -DPython3_EXECUTABLE says otherwise (a pyenv shim first on PATH has neither).
+  if(NOT DEFINED Python3_EXECUTABLE AND NOT DEFINED ENV{VIRTUAL_ENV} AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 REQUIRED CONFIG)
+  set(LISN_PYTHON_BUILD_DIR ${CMAKE_BINARY_DIR}/python)
+  if(EXISTS /usr/lib/python3/dist-packages)  # Debian: site-packages is not on its path
+    set(_lisn_site dist-packages)
+  else()
+    set(_lisn_site site-packages)
+  endif()
+  set(LISN_PYTHON_INSTALL_DIR "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/${_lisn_site}" CACHE STRING
+      "Where `cmake --install` puts the lisn package, relative to the prefix")
+  add_subdirectory(src/python)
+endif()
+
 if(LISN_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()

@@ -79,9 +79,10 @@ std::vector<BenchJob> benchJobs(const BenchOptions& o, const BenchTasks& tasks) 
   return jobs;
 }
 
-EpisodeResult runBenchJob(const BenchJob& j, const BenchOptions& o) {
+BenchEpisode benchEpisode(const BenchJob& j, const BenchOptions& o) {
   const Method& method = MethodRegistry::global().at(j.method);
-  EpisodeConfig cfg;
+  BenchEpisode e;
+  EpisodeConfig& cfg = e.config;
   cfg.method = j.method;
   cfg.renderer = j.renderer;
   cfg.max_time_s = o.max_time;
@@ -90,19 +91,27 @@ EpisodeResult runBenchJob(const BenchJob& j, const BenchOptions& o) {
   cfg.latency.seconds = o.latencyOf(j.method);
   cfg.modulation_period_s = method.modulation_period_s;
   if (method.handed_goal) cfg.use_scenario_goal = true;
-  cfg.cancel = &g_interrupted;
-  std::unique_ptr<Modulator> modulator;
   if (method.hasSlowLoop()) {
-    ModulatorBackend backend{.name = o.backend, .vlm = o.vlm, .recording = o.recording};
-    backend.vlm.vlm_nav = cfg.vlm_nav_candidates;
-    backend.vlm.cancel = &g_interrupted;
-    modulator = method.make_modulator(backend);
+    if (o.make_modulator) {
+      e.modulator = o.make_modulator(j);
+    } else {
+      ModulatorBackend backend{.name = o.backend, .vlm = o.vlm, .recording = o.recording};
+      backend.vlm.vlm_nav = cfg.vlm_nav_candidates;
+      backend.vlm.cancel = &g_interrupted;
+      e.modulator = method.make_modulator(backend);
+    }
     if (o.backend != "rules") {  // a model reads the view; its latency may be the measured one
       cfg.encode_view = true;
       cfg.latency.use_measured = o.measured_latency;
     }
   }
-  return runEpisode(*j.task, j.scenario, j.repeat, o.seed, modulator.get(), cfg);
+  return e;
+}
+
+EpisodeResult runBenchJob(const BenchJob& j, const BenchOptions& o) {
+  BenchEpisode e = benchEpisode(j, o);
+  e.config.cancel = &g_interrupted;
+  return runEpisode(*j.task, j.scenario, j.repeat, o.seed, e.modulator.get(), e.config);
 }
 
 BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {

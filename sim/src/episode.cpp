@@ -186,84 +186,87 @@ void finishTiming(EpisodeTiming& timing, std::vector<double>& step_us) {
 
 }  // namespace
 
-EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed,
-                         Modulator* modulator, const EpisodeConfig& config) {
-  if (scenario_index >= task.scenarios.size())
-    throw std::out_of_range("task '" + task.name + "' has " + std::to_string(task.scenarios.size()) +
-                            " scenarios; scenario " + std::to_string(scenario_index + 1) + " does not exist");
-  if (config.renderer && &config.renderer->scene() != &task.scene)
-    throw Error("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
-  const Method& method = MethodRegistry::global().at(config.method);
-  const auto wall_start = std::chrono::steady_clock::now();
-  const Scenario& scenario = task.scenarios[scenario_index];
-  const Scene& scene = task.scene;
-
-  EpisodeResult result;
-  result.task = task.name;
-  result.scenario_name = scenario.name;
-  result.scenario = static_cast<int>(scenario_index + 1);
-  result.repeat = repeat;
-  result.seed = seed;
-  result.episode_seed = episodeSeed(task, scenario_index, repeat, seed);
-  result.modulator = modulator ? modulator->name() : "none";
-
-  const InitialConditions ic = randomizeInitialConditions(task, scenario, result.episode_seed, config.world.robot.radius);
-  result.robot_start = ic.robot_start;
-  World world(scene, ic.robot_start, ic.pedestrians, config.world, deriveSeed({result.episode_seed, 0x3011d}));
-
-  // The navigator, on the scene's walls and objects as its static map.
-  StaticGeometry geometry;
-  for (const Wall& w : scene.walls) geometry.segments.emplace_back(w.a, w.b);
-  for (const SceneObject& o : scene.objects) geometry.polygons.push_back(o.polygon);
-  NavigatorConfig nav_config = config.navigator;
-  nav_config.robot_radius_m = config.world.robot.radius;
-  nav_config.reserve_people = world.pedestrians().size() + 4;
-  nav_config.reserve_scan_points = static_cast<std::size_t>(config.world.lidar.beams);
-  Navigator nav(GridGeometry::covering(scene.bounds_min, scene.bounds_max, config.costmap_resolution_m), geometry,
-                method.make_fast_loop(), nav_config);
-  if (config.use_scenario_goal.value_or(task.goal_given || modulator == nullptr) && scenario.goal)
-    nav.setGoal({scenario.goal->position, scenario.goal->yaw});
-
-  std::optional<SlowLoopEyes> eyes;  // built only when there is a slow loop
-  if (modulator) eyes.emplace(task, config, result.episode_seed);
-  DrainOnExit drain_on_exit{config.clock == Clock::kRealtime ? modulator : nullptr};
-
-  // Task goal test (for ending the episode when it is reached, as Arena does).
-  std::vector<const NamedRegion*> goal_regions;
-  if (task.success.goal && task.success.goal->region)
-    for (const NamedRegion& r : scene.regions)
-      if (r.label == *task.success.goal->region || r.category == *task.success.goal->region) goal_regions.push_back(&r);
-
-  const double physics_dt = config.world.physics_dt_s;
-  // Integer tick counts (never accumulated floating time) decide when each loop runs.
-  auto every = [&](double period) { return std::max<long>(1, std::lround(period / physics_dt)); };
-  const long control_every = every(config.control_period_s);
-  const long lidar_every = every(config.lidar_period_s);
-  const long record_every = every(config.record_period_s);
-  const long modulation_every = every(config.modulation_period_s);
-  const long max_steps = std::lround(config.max_time_s.value_or(task.success.timeout_s) / physics_dt);
-
-  LidarScan scan;
-  std::vector<TrackedPerson> tracked;
-  std::vector<TrackedObject> tracks;
-  std::vector<double> step_us;
-  bool arrived = false;               // the fast loop reached its goal since the last request
-  for (const PedestrianState& p : world.pedestrians()) {
-    result.record.people.push_back({p.id, p.spec->name, p.spec->type, p.spec->radius, {}});
-    result.pedestrian_names.push_back(p.spec->name);
-    result.pedestrian_types.push_back(p.spec->type);
+struct Episode::State {
+  State(const Task& t, std::size_t scenario_index, int repeat, std::uint64_t seed, Modulator* m, const EpisodeConfig& c)
+      : task(t), scenario(checkedScenario(t, scenario_index)), config(c), method(MethodRegistry::global().at(c.method)),
+        modulator(m), wall_start(std::chrono::steady_clock::now()), ic(initialConditions(t, scenario_index, repeat, seed, c)),
+        world(t.scene, ic.robot_start, ic.pedestrians, c.world, deriveSeed({episodeSeed(t, scenario_index, repeat, seed), 0x3011d})),
+        nav(navigatorFor(t.scene, world, c, method)), drain_on_exit{c.clock == Clock::kRealtime ? m : nullptr} {
+    if (config.renderer && &config.renderer->scene() != &task.scene)
+      throw Error("EpisodeConfig::renderer draws another scene than task '" + task.name + "''s");
+    result.task = task.name;
+    result.scenario_name = scenario.name;
+    result.scenario = static_cast<int>(scenario_index + 1);
+    result.repeat = repeat;
+    result.seed = seed;
+    result.episode_seed = episodeSeed(task, scenario_index, repeat, seed);
+    result.modulator = modulator ? modulator->name() : "none";
+    result.robot_start = ic.robot_start;
+    if (config.use_scenario_goal.value_or(task.goal_given || modulator == nullptr) && scenario.goal)
+      nav.setGoal({scenario.goal->position, scenario.goal->yaw});
+    if (modulator) eyes.emplace(task, config, result.episode_seed);
+    // Task goal test (for ending the episode when it is reached, as Arena does).
+    if (task.success.goal && task.success.goal->region)
+      for (const NamedRegion& r : task.scene.regions)
+        if (r.label == *task.success.goal->region || r.category == *task.success.goal->region) goal_regions.push_back(&r);
+    // Integer tick counts (never accumulated floating time) decide when each loop runs.
+    const double physics_dt = config.world.physics_dt_s;
+    auto every = [&](double period) { return std::max<long>(1, std::lround(period / physics_dt)); };
+    control_every = every(config.control_period_s);
+    lidar_every = every(config.lidar_period_s);
+    record_every = every(config.record_period_s);
+    modulation_every = every(config.modulation_period_s);
+    max_steps = std::lround(config.max_time_s.value_or(task.success.timeout_s) / physics_dt);
+    for (const PedestrianState& p : world.pedestrians()) {
+      result.record.people.push_back({p.id, p.spec->name, p.spec->type, p.spec->radius, {}});
+      result.pedestrian_names.push_back(p.spec->name);
+      result.pedestrian_types.push_back(p.spec->type);
+    }
+    result.record.robot_radius = config.world.robot.radius;
+    result.end_reason = "timeout";
+    // Step 0's scan and perception, taken now so that the episode's state before its first
+    // step holds them (lisn.Env's first observation). Nothing between here and step 0's
+    // LiDAR tick touches the world's random stream, so the draws are the same.
+    world.scan(scan);
+    perceive(world, world.robot().pose.position, config.people_tracking_range_m, tracks, tracked);
   }
-  result.record.robot_radius = config.world.robot.radius;
-  result.end_reason = "timeout";
-  auto schedule = [&](ModulationReply reply, double at) {
+
+  static const Scenario& checkedScenario(const Task& task, std::size_t scenario_index) {
+    if (scenario_index >= task.scenarios.size())
+      throw std::out_of_range("task '" + task.name + "' has " + std::to_string(task.scenarios.size()) +
+                              " scenarios; scenario " + std::to_string(scenario_index + 1) + " does not exist");
+    return task.scenarios[scenario_index];
+  }
+  static InitialConditions initialConditions(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed,
+                                             const EpisodeConfig& config) {
+    return randomizeInitialConditions(task, task.scenarios[scenario_index], episodeSeed(task, scenario_index, repeat, seed),
+                                      config.world.robot.radius);
+  }
+  // The navigator, on the scene's walls and objects as its static map.
+  static Navigator navigatorFor(const Scene& scene, const World& world, const EpisodeConfig& config, const Method& method) {
+    StaticGeometry geometry;
+    for (const Wall& w : scene.walls) geometry.segments.emplace_back(w.a, w.b);
+    for (const SceneObject& o : scene.objects) geometry.polygons.push_back(o.polygon);
+    NavigatorConfig nav_config = config.navigator;
+    nav_config.robot_radius_m = config.world.robot.radius;
+    nav_config.reserve_people = world.pedestrians().size() + 4;
+    nav_config.reserve_scan_points = static_cast<std::size_t>(config.world.lidar.beams);
+    return Navigator(GridGeometry::covering(scene.bounds_min, scene.bounds_max, config.costmap_resolution_m), geometry,
+                     method.make_fast_loop(), nav_config);
+  }
+
+  void schedule(ModulationReply reply, double at) {
     if (reply.measured_latency_s) result.timing.slow_loop_latency_s.push_back(*reply.measured_latency_s);
     result.timing.prompt_tokens += reply.prompt_tokens;
     result.timing.completion_tokens += reply.completion_tokens;
     nav.schedule(std::move(reply), at);
-  };
+  }
 
-  for (long step = 0;; ++step) {
-    const double t = static_cast<double>(step) * physics_dt;
+  double time() const { return static_cast<double>(step) * config.world.physics_dt_s; }
+
+  // One physics step, `step`, in the fixed order of a tick; false when the episode ends at it.
+  bool physicsStep(const std::optional<Episode::Command>& command) {
+    const double t = time();
     const RobotState robot = world.robot();
 
     // When the slow loop is asked: always at t = 0; then as the method says, the triggered
@@ -297,17 +300,17 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
         auto reply = modulator->wait();
         if (config.cancel && config.cancel->load()) throw EpisodeCancelled();  // its reply is an "interrupted" note
         if (reply) {
-        const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
-                                                                                           : config.latency.seconds;
-        const double at = reply->requested_at_s + latency;
-        schedule(std::move(*reply), at);
+          const double latency = (config.latency.use_measured && reply->measured_latency_s) ? *reply->measured_latency_s
+                                                                                             : config.latency.seconds;
+          const double at = reply->requested_at_s + latency;
+          schedule(std::move(*reply), at);
         }
       }
     }
 
     // The navigator marks each scan at its next tick, without the returns on the people it
     // tracks then (a scan between two ticks is not marked: by default both run at 10 Hz).
-    if (step % lidar_every == 0) world.scan(scan);
+    if (step % lidar_every == 0 && step > 0) world.scan(scan);  // step 0's: at the start
 
     if (step % control_every == 0) {
       if (config.clock == Clock::kRealtime && modulator) {
@@ -315,12 +318,13 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       }
       const auto step_start = std::chrono::steady_clock::now();
       perceive(world, robot.pose.position, config.people_tracking_range_m, tracks, tracked);
-      const NavCommand cmd = nav.tick({.time_s = t, .robot = robot,
-                                       .scan = {scan.origin.position, scan.points, config.world.lidar.range_m, scan.time_s},
-                                       .people = tracked, .tracks = tracks});
-      if (cmd.replanned) result.paths.push_back({t, toString(nav.plan().status), nav.plan().path});
-      arrived = arrived || cmd.arrived;
-      world.setCommand(cmd.linear, cmd.angular);
+      last_command = nav.tick({.time_s = t, .robot = robot,
+                               .scan = {scan.origin.position, scan.points, config.world.lidar.range_m, scan.time_s},
+                               .people = tracked, .tracks = tracks});
+      if (last_command.replanned) result.paths.push_back({t, toString(nav.plan().status), nav.plan().path});
+      arrived = arrived || last_command.arrived;
+      if (command) world.setCommand(command->linear, command->angular);
+      else world.setCommand(last_command.linear, last_command.angular);
       step_us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - step_start).count());
     }
 
@@ -328,30 +332,116 @@ EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repea
       recordSample(result.record, world, t, robot);
       if (task.success.goal && goalReached(*task.success.goal, goal_regions, robot.pose.position)) {
         result.end_reason = "goal_reached";
-        break;
+        return false;
       }
       if (static_cast<int>(world.collisions().size()) >= config.end_after_collisions) {
         result.end_reason = "collisions";
-        break;
+        return false;
       }
     }
-    if (step >= max_steps) break;
+    if (step >= max_steps) return false;
     if (config.cancel && step % control_every == 0 && config.cancel->load()) throw EpisodeCancelled();
     world.step();
     if (config.clock == Clock::kRealtime) {  // pace the sim to the wall clock
       const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                        std::chrono::duration<double>(static_cast<double>(step + 1) * physics_dt));
+                                        std::chrono::duration<double>(static_cast<double>(step + 1) * config.world.physics_dt_s));
       std::this_thread::sleep_until(due);
     }
+    return true;
   }
 
-  result.modulations = nav.takeEvents();
+  const Task& task;
+  const Scenario& scenario;
+  const EpisodeConfig config;  // a copy: the caller's may go before the episode does
+  const Method& method;
+  Modulator* modulator;
+  std::chrono::steady_clock::time_point wall_start;
+  InitialConditions ic;
+  EpisodeResult result;
+  World world;
+  Navigator nav;
+  std::optional<SlowLoopEyes> eyes;  // built when there is a slow loop (or a tool is called)
+  DrainOnExit drain_on_exit;
+  std::vector<const NamedRegion*> goal_regions;
+  long control_every = 1, lidar_every = 1, record_every = 1, modulation_every = 1, max_steps = 0;
+  long step = 0;
+  bool ended = false;
+  bool finished = false;
+  LidarScan scan;
+  std::vector<TrackedPerson> tracked;
+  std::vector<TrackedObject> tracks;
+  std::vector<double> step_us;
+  NavCommand last_command{};
+  bool arrived = false;  // the fast loop reached its goal since the last request
+  ToolDispatcher dispatcher;  // Episode::callTool's
+  int tool_calls = 0;
+};
+
+Episode::Episode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed, Modulator* modulator,
+                 const EpisodeConfig& config)
+    : s_(std::make_unique<State>(task, scenario_index, repeat, seed, modulator, config)) {}
+
+Episode::~Episode() = default;
+
+bool Episode::step(std::optional<Command> command) {
+  if (s_->ended) return false;
+  do {
+    if (!s_->physicsStep(s_->step % s_->control_every == 0 ? command : std::nullopt)) {
+      s_->ended = true;
+      return false;
+    }
+    ++s_->step;
+  } while (s_->step % s_->control_every != 0);
+  return true;
+}
+
+bool Episode::ended() const { return s_->ended; }
+const std::string& Episode::endReason() const { return s_->result.end_reason; }
+double Episode::time() const { return s_->time(); }
+const Task& Episode::task() const { return s_->task; }
+const World& Episode::world() const { return s_->world; }
+const Navigator& Episode::navigator() const { return s_->nav; }
+const LidarScan& Episode::scan() const { return s_->scan; }
+std::span<const TrackedPerson> Episode::trackedPeople() const { return s_->tracked; }
+const NavCommand& Episode::lastCommand() const { return s_->last_command; }
+const EpisodeRecord& Episode::record() const { return s_->result.record; }
+const EpisodeConfig& Episode::config() const { return s_->config; }
+
+ToolOutcome Episode::callTool(ToolCall call) {
+  if (s_->finished) throw Error("Episode::callTool: the episode is finished");
+  if (!s_->eyes) s_->eyes.emplace(s_->task, s_->config, s_->result.episode_seed);
+  const double t = s_->time();
+  Observation obs;  // the perception tools answer about a view rendered now
+  std::vector<RequestView> unkept;
+  s_->eyes->look(s_->world, false, t, obs, unkept);
+  if (call.id.empty()) call.id = "call-" + std::to_string(++s_->tool_calls);
+  ModulationReply reply;
+  reply.requested_at_s = t;
+  s_->dispatcher.begin(s_->nav.params());
+  ToolOutcome outcome = s_->dispatcher.dispatch(call, reply.modulation, obs.perception);
+  s_->schedule(std::move(reply), t);  // applied by the next control tick
+  return outcome;
+}
+
+EpisodeResult Episode::finish() {
+  if (s_->finished) throw Error("Episode::finish: called twice");
+  s_->finished = true;
+  EpisodeResult& result = s_->result;
+  result.modulations = s_->nav.takeEvents();
   result.sim_time_s = result.record.t.empty() ? 0.0 : result.record.t.back();
-  result.record.collisions.assign(world.collisions().begin(), world.collisions().end());
-  result.metrics = evaluateEpisode(result.record, scene.regions, task.scoring, task.success);
-  result.timing.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  finishTiming(result.timing, step_us);
-  return result;
+  result.record.collisions.assign(s_->world.collisions().begin(), s_->world.collisions().end());
+  result.metrics = evaluateEpisode(result.record, s_->task.scene.regions, s_->task.scoring, s_->task.success);
+  result.timing.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - s_->wall_start).count();
+  finishTiming(result.timing, s_->step_us);
+  return std::move(result);
+}
+
+EpisodeResult runEpisode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed,
+                         Modulator* modulator, const EpisodeConfig& config) {
+  Episode episode(task, scenario_index, repeat, seed, modulator, config);
+  while (episode.step()) {
+  }
+  return episode.finish();
 }
 
 std::string metricsJson(const EpisodeMetrics& m) { return dumpJson(Json(m)); }

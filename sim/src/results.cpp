@@ -65,8 +65,8 @@ Json resultsJson(const Json& config, std::size_t run_episodes, bool interrupted,
 // and a quarter of the bytes of 17 significant digits. The metrics in results.json are
 // computed from the full-precision record, and the rounding is deterministic, so identical
 // runs still write identical files.
-namespace {
 double milli(double v) { return std::isfinite(v) ? std::round(v * 1000.0) / 1000.0 : v; }
+
 }  // namespace
 
 std::string trajectoryJsonl(const EpisodeRecord& rec) {
@@ -87,6 +87,8 @@ std::string slowLoopJsonl(const std::vector<ModulationEvent>& events) {
   for (const ModulationEvent& ev : events) out += dumpJson(Json(ev)) + "\n";
   return out;
 }
+
+namespace {
 
 void createDirectories(const fs::path& dir) {
   std::error_code ec;

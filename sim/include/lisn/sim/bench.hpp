@@ -15,6 +15,7 @@
 #include "lisn/sim/scene.hpp"
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -28,6 +29,8 @@ class UsageError : public Error {
  public:
   using Error::Error;
 };
+
+struct BenchJob;
 
 /// What a run is asked to do (lisn_bench's flags; `lisn_bench --help` lists them).
 struct BenchOptions {
@@ -50,6 +53,11 @@ struct BenchOptions {
   bool resume = false;                      ///< --resume: keep the episodes an earlier run finished in `out`
   std::shared_ptr<VlmRecording> recording;  ///< --backend replay
   std::optional<std::pair<double, double>> price_per_mtok;  ///< --price: USD per million prompt, completion tokens
+  /// A program's own slow loop, in place of each method's modulator for `backend` (the Python
+  /// API's lisn.run_bench sets it): called once per episode of a method with a slow loop, on
+  /// the thread that runs the episode. `backend` is what the results call it; the view is
+  /// encoded for it as for a model.
+  std::function<std::unique_ptr<Modulator>(const BenchJob&)> make_modulator;
 
   /// The slow loop's latency of `method`: the --latency given, else the method's default.
   [[nodiscard]] double latencyOf(const std::string& method) const;
@@ -95,7 +103,16 @@ BenchTasks loadBenchTasks(const BenchOptions& options);
 /// The jobs of `options` over `tasks`, in the fixed order tasks × methods × scenarios × repeats.
 std::vector<BenchJob> benchJobs(const BenchOptions& options, const BenchTasks& tasks);
 
-/// Runs one job as lisn_bench does (its method's fast loop and modulator, the latency).
+/// What a job's episode runs with: its configuration (the method's fast loop, trigger, period
+/// and latency, the run's clock and views) and its modulator (null without a slow loop).
+struct BenchEpisode {
+  EpisodeConfig config;
+  std::unique_ptr<Modulator> modulator;
+};
+/// Throws lisn::Error for a backend the method's modulator does not support.
+BenchEpisode benchEpisode(const BenchJob& job, const BenchOptions& options);
+
+/// Runs one job as lisn_bench does (benchEpisode's configuration and modulator).
 EpisodeResult runBenchJob(const BenchJob& job, const BenchOptions& options);
 
 /// Runs this shard's jobs on `options.jobs` threads, with a progress line on stderr. With

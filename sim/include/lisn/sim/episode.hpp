@@ -11,6 +11,7 @@
 #include "lisn/core/metrics.hpp"
 #include "lisn/modulation/baselines.hpp"
 #include "lisn/modulation/modulator.hpp"
+#include "lisn/modulation/tools.hpp"
 #include "lisn/nav/navigator.hpp"
 #include "lisn/sim/camera.hpp"
 #include "lisn/sim/perception.hpp"
@@ -19,7 +20,9 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -125,6 +128,65 @@ struct EpisodeResult {
   double sim_time_s = 0.0;
   EpisodeTiming timing;
   std::vector<RequestView> views;  ///< with EpisodeConfig::keep_views
+};
+
+/// One episode stepped by its caller, one control period at a time: what runEpisode runs, for
+/// a program that drives the robot itself or looks at every tick (the Python environment,
+/// lisn.Env). The slow loop, LiDAR, the fast loop and physics run as in runEpisode, in the same
+/// order, so stepping an Episode to its end with no command gives runEpisode's result to the
+/// byte. The task, the modulator and the renderer must outlive it; the config is copied.
+class Episode {
+ public:
+  /// A velocity command, m/s and rad/s (held to the robot's limits by the simulator).
+  struct Command {
+    double linear = 0.0;
+    double angular = 0.0;
+  };
+
+  /// Throws std::out_of_range for a bad scenario index, lisn::Error for an unknown method or a
+  /// renderer of another scene.
+  Episode(const Task& task, std::size_t scenario_index, int repeat, std::uint64_t seed, Modulator* modulator,
+          const EpisodeConfig& config = {});
+  ~Episode();
+  Episode(const Episode&) = delete;
+  Episode& operator=(const Episode&) = delete;
+  Episode(Episode&&) noexcept = default;
+  Episode& operator=(Episode&&) noexcept = default;
+
+  /// Runs the sim up to the next control tick: the slow loop when due, the LiDAR, the fast
+  /// loop's tick (the robot then drives `command` instead of the fast loop's command when one
+  /// is given: the navigator still ticks, so its modulations, costmap and goal stay current),
+  /// the physics. Returns false, and does nothing more, once the episode has ended (its
+  /// success test, its collisions, its time limit). Throws EpisodeCancelled as runEpisode does.
+  bool step(std::optional<Command> command = std::nullopt);
+
+  [[nodiscard]] bool ended() const;
+  /// "goal_reached", "collisions", or "timeout" (also while it runs).
+  [[nodiscard]] const std::string& endReason() const;
+  /// The sim time of the next control tick, s.
+  [[nodiscard]] double time() const;
+  [[nodiscard]] const Task& task() const;
+  [[nodiscard]] const World& world() const;
+  [[nodiscard]] const Navigator& navigator() const;
+  [[nodiscard]] const LidarScan& scan() const;                      ///< the last scan
+  [[nodiscard]] std::span<const TrackedPerson> trackedPeople() const; ///< as of the last tick
+  [[nodiscard]] const NavCommand& lastCommand() const;             ///< the fast loop's, at the last tick
+  [[nodiscard]] const EpisodeRecord& record() const;                ///< so far
+  [[nodiscard]] const EpisodeConfig& config() const;
+
+  /// One tool call, through the dispatcher and safety envelope a modulator's calls go through,
+  /// its perception tools answering about a view rendered now. What it sets is applied by the
+  /// next control tick and recorded as a modulation event. A rejected call changes nothing and
+  /// says why in the outcome. An empty id gets one ("call-3").
+  ToolOutcome callTool(ToolCall call);
+
+  /// The episode's result: its metrics over what was recorded (an episode stopped before it
+  /// ended is evaluated as it stands, its end reason "timeout"). Call once.
+  EpisodeResult finish();
+
+ private:
+  struct State;
+  std::unique_ptr<State> s_;
 };
 
 /// Runs one episode of `task`'s scenario `scenario_index` (0-based), repeat `repeat`, with

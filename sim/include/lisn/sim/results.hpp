@@ -44,4 +44,11 @@ struct MergeResult {
 /// results.json, one of another configuration, an episode in two parts, or a field of the
 /// wrong type (naming the file and the pointer).
 MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const std::filesystem::path& out);
+
+/// An episode's trajectories/<episode>.jsonl: one line per recorded sample, the robot's pose
+/// and speed and each person's position, in millimetres and milliradians.
+std::string trajectoryJsonl(const EpisodeRecord& record);
+/// An episode's trajectories/<episode>.slow_loop.jsonl: one line per modulation applied.
+std::string slowLoopJsonl(const std::vector<ModulationEvent>& events);
+
 }  // namespace lisn::sim
