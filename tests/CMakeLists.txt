@@ -53,7 +53,8 @@ foreach(mode find_package add_subdirectory)
       --test-command lisn_consumer)
 endforeach()
 set_tests_properties(consumer_find_package PROPERTIES FIXTURES_REQUIRED lisn_installed)
-add_test(NAME consumer_installed_programs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/installed_test.sh ${consumer_prefix})
+add_test(NAME consumer_installed_programs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/installed_test.sh ${consumer_prefix}
+                                                 "$<$<BOOL:${LISN_BUILD_PYTHON}>:${Python3_EXECUTABLE}>" "${LISN_PYTHON_INSTALL_DIR}")
 set_tests_properties(consumer_installed_programs PROPERTIES FIXTURES_REQUIRED lisn_installed)
 
 # lisn_bench end to end.
@@ -67,3 +68,19 @@ set_tests_properties(golden_results PROPERTIES TIMEOUT 900)
 # exit 77 (skipped) where munged, slurmctld or slurmd cannot run, e.g. not as root.
 add_test(NAME slurm_job_array COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:lisn_bench>)
 set_tests_properties(slurm_job_array PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# The Python package (tests/python, pytest): one ctest entry per file, so they run in parallel.
+if(LISN_BUILD_PYTHON)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE lisn_pytest_missing
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(lisn_pytest_missing)
+    message(FATAL_ERROR "${Python3_EXECUTABLE} cannot import pytest and numpy, which the Python tests need: run "
+                        "tools/install-deps.sh (python3-pytest, python3-numpy), or configure with -DLISN_BUILD_PYTHON=OFF")
+  endif()
+  foreach(t env modulator examples)
+    add_test(NAME python_${t} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                                      ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
+    set_tests_properties(python_${t} PROPERTIES TIMEOUT 900
+      ENVIRONMENT "PYTHONPATH=${LISN_PYTHON_BUILD_DIR};LISN_BENCH=$<TARGET_FILE:lisn_bench>;PYTHONDONTWRITEBYTECODE=1")
+  endforeach()
+endif()

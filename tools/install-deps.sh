@@ -15,6 +15,8 @@ packages=(
   fonts-dejavu-core    # DejaVu Sans: the font of wall signs and labels
   clang-14 libfuzzer-14-dev  # the fuzz targets (tests/fuzz/), built with libFuzzer
   slurm-wlm munge      # a one-node Slurm for the scheduler test (tests/slurm_test.sh)
+  pybind11-dev python3-dev  # the lisn Python package (src/python)
+  python3-numpy python3-pytest  # its arrays, and its tests (tests/python)
 )
 
 missing=()

@@ -75,6 +75,32 @@ void validateVlmConfig(const VlmConfig& c) {
     throw Error("--image-detail expects low, high or auto, got '" + c.image_detail + "'");
 }
 
+namespace {
+std::string promptFileStem(VlmConfig::Method m) {
+  switch (m) {
+    case VlmConfig::Method::kVlmNav: return "vlm_nav";
+    case VlmConfig::Method::kVlmSocialNav: return "vlm_social_nav";
+    case VlmConfig::Method::kModulator: break;
+  }
+  return "modulator";
+}
+}  // namespace
+
+std::string vlmSystemPrompt(const VlmConfig& config) {
+  const std::string file = config.system_prompt_file.empty()
+                               ? (tasksDir() / "prompts" / (promptFileStem(config.method) + ".md")).string()
+                               : config.system_prompt_file;
+  std::string prompt = readFile(file);
+  if (prompt.empty())  // a model told nothing of its tools would answer nonsense
+    throw Error("no system prompt in " + file + " (it is missing or empty): set LISN_TASKS_DIR to the tasks folder, or "
+                "VlmConfig::system_prompt_file");
+  // The parameters' defaults and ranges come from the code, never from the prompt's text.
+  constexpr std::string_view kTable = "{{parameters}}";
+  if (const auto at = prompt.find(kTable); at != std::string::npos)
+    prompt.replace(at, kTable.size(), vlm_protocol::parameterTable(config.envelope));
+  return prompt;
+}
+
 // The exchange logic, shared by the live client (HTTP transport) and the replay (recorded).
 class Exchange {
  public:
@@ -84,26 +110,7 @@ class Exchange {
       : config_(config), transport_(std::move(transport)), dispatcher_(config.envelope), abandon_(abandon),
         json_mode_(config.protocol == VlmConfig::Protocol::kJsonText), image_turns_(config.history_images),
         send_detail_(config.server != VlmConfig::Server::kOllama) {
-    const std::string file = config.system_prompt_file.empty()
-                                 ? (tasksDir() / "prompts" / (promptName(config.method) + ".md")).string()
-                                 : config.system_prompt_file;
-    system_prompt_ = readFile(file);
-    if (system_prompt_.empty())  // a model told nothing of its tools would answer nonsense
-      throw Error("no system prompt in " + file + " (it is missing or empty): set LISN_TASKS_DIR to the tasks folder, or "
-                  "VlmConfig::system_prompt_file");
-    // The parameters' defaults and ranges come from the code, never from the prompt's text.
-    constexpr std::string_view kTable = "{{parameters}}";
-    if (const auto at = system_prompt_.find(kTable); at != std::string::npos)
-      system_prompt_.replace(at, kTable.size(), vlm_protocol::parameterTable(config.envelope));
-  }
-
-  static std::string promptName(VlmConfig::Method m) {
-    switch (m) {
-      case VlmConfig::Method::kVlmNav: return "vlm_nav";
-      case VlmConfig::Method::kVlmSocialNav: return "vlm_social_nav";
-      case VlmConfig::Method::kModulator: break;
-    }
-    return "modulator";
+    system_prompt_ = vlmSystemPrompt(config);
   }
 
   // One request's exchange, whatever the reply holds: a reply that does not have the shape

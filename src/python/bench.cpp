@@ -12,6 +12,7 @@
 #include <pybind11/stl.h>
 
 #include <exception>
+#include <filesystem>
 #include <mutex>
 
 namespace lisn::python {
@@ -59,6 +60,9 @@ bool runBenchPython(const std::vector<std::string>& args, const std::vector<std:
       }() + ")");
   if (!methods.empty()) o.methods = methods;
   if (!o.out) throw sim::UsageError("lisn.run_bench needs an output directory (out=…)");
+  std::error_code ec;
+  std::filesystem::create_directories(*o.out, ec);
+  if (ec) throw sim::UsageError("out=" + *o.out + ": cannot create the directory: " + ec.message());
   FirstError first;
   if (!factory.is_none()) {
     if (!PyCallable_Check(factory.ptr())) throw py::type_error("modulator: expected a lisn.Modulator subclass or a factory");

@@ -271,8 +271,8 @@ void bindEnv(py::module_& m) {
       .def_property_readonly("repeat", &PyEnv::repeat)
       .def_property_readonly("seed", &PyEnv::seed)
       .def_property_readonly("scenarios", [](const PyEnv& e) { return e.scenarios(); })
-      .def_property_readonly("max_speed", [](PyEnv& e) {
-        const sim::RobotSpec& r = e.episode().config().world.robot;
+      .def_property_readonly("max_speed", [](const PyEnv&) {
+        const sim::RobotSpec r = sim::WorldConfig{}.robot;  // lisn_bench's robot
         return py::make_tuple(r.max_linear, r.max_angular);
       });
 }

@@ -62,6 +62,7 @@ Decision decisionFrom(const py::handle& value, const std::string& who) {
   Decision d;
   if (value.is_none()) return d;
   py::handle calls = value;
+  py::object calls_held;
   if (py::isinstance<py::dict>(value)) {
     const auto dict = py::reinterpret_borrow<py::dict>(value);
     for (const auto& [key, _] : dict) {
@@ -70,7 +71,8 @@ Decision decisionFrom(const py::handle& value, const std::string& who) {
         throw py::value_error(who + ".decide() returned a dict with the key '" + k +
                               "': expected only 'calls', 'text', 'notes' and 'not_understood'");
     }
-    calls = dict.contains("calls") ? dict["calls"] : py::none();
+    calls_held = dict.contains("calls") ? py::object(dict["calls"]) : py::object(py::none());
+    calls = calls_held;
     if (dict.contains("text")) d.text = py::str(dict["text"]);
     if (dict.contains("notes"))
       for (const py::handle& n : dict["notes"]) d.notes.push_back(py::str(n));
@@ -285,7 +287,8 @@ Python modulator returns: {"calls": [...], "text": ..., "notes": [...], "not_und
             if (it != notes.end()) notes.erase(it);
           }
           d["notes"] = notes;
-          d["not_understood"] = reply->modulation.not_understood ? py::cast(*reply->modulation.not_understood) : py::none();
+          d["not_understood"] = reply->modulation.not_understood ? py::object(py::str(*reply->modulation.not_understood))
+                                                                : py::object(py::none());
         }
         d["calls"] = calls;
         return d;

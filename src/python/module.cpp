@@ -6,6 +6,8 @@
 #include "modulator.hpp"
 
 #include <lisn/core/controller_params.hpp>
+#include <lisn/modulation/data_dir.hpp>
+#include <lisn/modulation/vlm.hpp>
 #include <lisn/sim/bench.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/task_loader.hpp>
@@ -23,6 +25,20 @@ PYBIND11_MODULE(_lisn, m) {
   lisn::python::bindModulators(m);
   lisn::python::bindEnv(m);
   lisn::python::bindBench(m);
+  m.def(
+      "system_prompt",
+      [](const std::string& method) {
+        lisn::VlmConfig config;
+        if (method == "modulator") config.method = lisn::VlmConfig::Method::kModulator;
+        else if (method == "vlm_nav") config.method = lisn::VlmConfig::Method::kVlmNav;
+        else if (method == "vlm_social_nav") config.method = lisn::VlmConfig::Method::kVlmSocialNav;
+        else throw lisn::Error("system_prompt: unknown method '" + method + "': expected modulator, vlm_nav or vlm_social_nav");
+        return lisn::vlmSystemPrompt(config);
+      },
+      py::arg("method") = "modulator", "the system prompt lisn's own VLM client sends for a method");
+  m.def(
+      "tasks_dir", [] { return lisn::tasksDir().string(); },
+      "where the task files are found ($LISN_TASKS_DIR, the install prefix, the source tree)");
   m.def("tasks", [] {
     std::vector<std::string> names(std::begin(lisn::sim::kLisnTasks), std::end(lisn::sim::kLisnTasks));
     return names;

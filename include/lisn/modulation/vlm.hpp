@@ -78,6 +78,12 @@ struct VlmConfig {
 /// URL that is not http(s), no model, a missing key variable, bad numbers).
 void validateVlmConfig(const VlmConfig& config);
 
+/// The system prompt a VlmModulator of `config` sends: config.system_prompt_file, else the
+/// method's tasks/prompts/<method>.md, with "{{parameters}}" replaced by the controller's
+/// parameters, their defaults and ranges from the code. Throws lisn::Error when it is missing
+/// or empty.
+std::string vlmSystemPrompt(const VlmConfig& config);
+
 class VlmModulator final : public Modulator {
  public:
   explicit VlmModulator(VlmConfig config);

@@ -19,6 +19,19 @@ import os
 import shutil
 import tempfile
 
+
+def _installed_tasks_dir():
+    """<prefix>/share/lisn/tasks beside an installed package (<prefix>/lib/pythonX.Y/…/lisn)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    tasks_dir = os.path.normpath(os.path.join(here, "..", "..", "..", "..", "share", "lisn", "tasks"))
+    return tasks_dir if os.path.isdir(tasks_dir) else None
+
+
+# The extension looks beside the running program (python3 here), then the source tree: an
+# installed package, moved or not, points it at its own prefix's tasks instead.
+if not os.environ.get("LISN_TASKS_DIR") and _installed_tasks_dir():
+    os.environ["LISN_TASKS_DIR"] = _installed_tasks_dir()
+
 from ._lisn import (  # noqa: F401  (the public names)
     EpisodeCancelled,
     Error,
@@ -29,12 +42,14 @@ from ._lisn import (  # noqa: F401  (the public names)
     UsageError,
     _Env,
     _run_bench,
+    system_prompt,
     tasks,
+    tasks_dir,
     tool_schemas,
 )
 
 __all__ = [
-    "Env", "Modulator", "Observation", "RuleModulator", "run_bench", "tasks", "tool_schemas",
+    "Env", "Modulator", "Observation", "RuleModulator", "run_bench", "system_prompt", "tasks", "tasks_dir", "tool_schemas",
     "Error", "TaskError", "UsageError", "ParamError", "EpisodeCancelled",
 ]
 

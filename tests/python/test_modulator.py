@@ -1,0 +1,141 @@
+# SPDX-License-Identifier: Apache-2.0
+# Modulators written in Python: lisn.run_bench runs them with lisn_bench's runner.
+import json
+
+import pytest
+
+import lisn
+
+
+class RulesInPython(lisn.Modulator):
+    """Makes exactly the rule modulator's calls, from Python."""
+
+    name = "rules"
+
+    def __init__(self):
+        self.rules = lisn.RuleModulator()
+
+    def decide(self, observation):
+        return self.rules.decide(observation)
+
+
+def test_the_rules_calls_from_python_reproduce_results_json_with_two_jobs(lisn_bench, tmp_path):
+    args = ["--task", "follow_doctor", "--task", "public_area", "--task", "forklift_careful", "--repeats", "2"]
+    native = lisn_bench(args + ["--jobs", "2"], tmp_path / "native")
+    results = lisn.run_bench(["follow_doctor", "public_area", "forklift_careful"], modulator=RulesInPython,
+                             out=tmp_path / "python", jobs=2, repeats=2)
+    # The only difference: the backend is called "python".
+    text = (tmp_path / "python" / "results.json").read_text()
+    assert text.count('"backend": "python"') == 1 + len(results["episodes"])
+    assert text.replace('"backend": "python"', '"backend": "rules"') == (native / "results.json").read_text()
+    for f in sorted((native / "trajectories").iterdir()):
+        assert (tmp_path / "python" / "trajectories" / f.name).read_text() == f.read_text(), f.name
+    assert len(results["episodes"]) == 2 * (3 + 9 + 3)  # 2 repeats of 3, 9 and 3 scenarios
+
+
+class Recorder(lisn.Modulator):
+    """Sets the speed once, and keeps what it was shown."""
+
+    def __init__(self):
+        self.seen = []
+
+    def decide(self, observation):
+        self.seen.append(observation)
+        if len(self.seen) == 1:
+            return {"calls": [("update_sfm_param", {"param_name": "max_lin_vel", "value": 0.7}),
+                              {"name": "update_sfm_param", "arguments": {"param_name": "max_lin_vel", "value": -3}}],
+                    "text": "slow down"}
+        return None
+
+
+def test_decide_is_called_at_the_slow_loop_times_and_applied_after_the_latency():
+    recorder = Recorder()
+    env = lisn.Env("public_area", modulator=recorder, max_time=25)
+    env.reset(seed=0)
+    while not env.step(None)[2:4] in [(True, False), (False, True)]:
+        pass
+    assert [o.time for o in recorder.seen] == [0.0, 10.0, 20.0]  # the modulator method: every 10 s
+    first, second = recorder.seen[0], recorder.seen[1]
+    assert first.instruction == env.instruction
+    assert first.params["max_lin_vel"] == 2.0 and second.params["max_lin_vel"] == pytest.approx(0.7)
+    assert first.view_jpeg[:2] == b"\xff\xd8" and first.view_size == (640, 480)
+    assert first.given_goal == pytest.approx((-10.0, -6.5))  # Public Area gives the goal
+    # The second call was rejected; the next observation says why.
+    ok, rejected = second.previous_results
+    assert ok["ok"] and not rejected["ok"] and "out of range" in rejected["result"]
+    events = [json.loads(line) for line in env.slow_loop_jsonl().splitlines()]
+    assert events[0]["text"] == "slow down"
+    assert events[0]["applied_at_s"] == pytest.approx(7.1)  # the first tick at or after 0 + 7.09 s
+    # The perception tools still answer after decide() returned.
+    assert isinstance(first.segment("person"), list)
+
+
+class ToolRounds(lisn.Modulator):
+    def decide(self, observation):
+        self.people = observation.segment(["person"])
+        self.outcome = observation.call_tool("segment_social_entities", object_names="person")
+        return [("update_sfm_param", {"param_name": "sfm_people_weight", "value": 12.0})]
+
+
+def test_call_tool_inside_decide_chains_with_the_calls_returned():
+    mod = ToolRounds()
+    env = lisn.Env("public_area", modulator=mod, max_time=8)
+    env.reset(seed=0)
+    while not env.ended:
+        env.step(None)
+    assert mod.outcome["name"] == "segment_social_entities" and mod.outcome["id"] == "py-call-1"
+    assert mod.outcome["ok"] and ("not in view: person" in mod.outcome["result"]) == (not mod.people)
+    (event,) = [json.loads(line) for line in env.slow_loop_jsonl().splitlines()]  # the reply at 7.1 s
+    assert [c["name"] for c in event["calls"]] == ["segment_social_entities", "update_sfm_param"]
+    # The envelope's weight step chains over both: 8 → at most 13 in one update.
+    assert "sfm_people_weight=12" in event["applied"]
+
+
+class Boom(lisn.Modulator):
+    def decide(self, observation):
+        raise ZeroDivisionError("boom at %.1f" % observation.time)
+
+
+def test_an_exception_in_decide_is_raised_as_itself(tmp_path):
+    with pytest.raises(ZeroDivisionError, match="boom at 0.0"):
+        lisn.run_bench("public_area", modulator=Boom, out=tmp_path, jobs=2, repeats=1)
+    env = lisn.Env("public_area", modulator=Boom())
+    env.reset(seed=0)
+    with pytest.raises(ZeroDivisionError, match="boom at 0.0"):
+        env.step(None)
+
+
+class WrongShape(lisn.Modulator):
+    def decide(self, observation):
+        return 42
+
+
+class WrongKey(lisn.Modulator):
+    def decide(self, observation):
+        return {"call": []}
+
+
+class NoName(lisn.Modulator):
+    def decide(self, observation):
+        return [{"arguments": {}}]
+
+
+@pytest.mark.parametrize("cls,error,message", [
+    (WrongShape, TypeError, "WrongShape.decide\\(\\) returned <class 'int'>"),
+    (WrongKey, ValueError, "the key 'call'"),
+    (NoName, ValueError, "tool call 0 has no 'name'"),
+])
+def test_a_decision_of_the_wrong_shape_says_what_was_expected(cls, error, message):
+    env = lisn.Env("public_area", modulator=cls)
+    env.reset(seed=0)
+    with pytest.raises(error, match=message):
+        env.step(None)
+
+
+def test_run_bench_errors():
+    with pytest.raises(lisn.UsageError, match="unknown method 'teleport'"):
+        lisn.run_bench("public_area", methods=["teleport"])
+    with pytest.raises(lisn.TaskError, match="no_such_task"):
+        lisn.run_bench("no_such_task")
+    with pytest.raises(TypeError, match="lisn.Modulator subclass or a factory"):
+        lisn.run_bench("public_area", modulator=Recorder())  # an instance: each episode needs its own
