@@ -77,7 +77,7 @@ if(LISN_BUILD_PYTHON)
     message(FATAL_ERROR "${Python3_EXECUTABLE} cannot import pytest and numpy, which the Python tests need: run "
                         "tools/install-deps.sh (python3-pytest, python3-numpy), or configure with -DLISN_BUILD_PYTHON=OFF")
   endif()
-  foreach(t env modulator examples)
+  foreach(t env modulator examples gym)
     add_test(NAME python_${t} COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
                                       ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${t}.py)
     set_tests_properties(python_${t} PROPERTIES TIMEOUT 900

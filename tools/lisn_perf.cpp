@@ -97,6 +97,18 @@ std::string benchBesideMe() {
   return ec ? std::string("lisn_bench") : (self.parent_path() / "lisn_bench").string();
 }
 
+#ifdef LISN_PERF_PYTHON
+// The lisn package of this lisn_perf: installed beside it (<prefix>/bin → <prefix>/<site>), or
+// the build tree's.
+std::string pythonPathBesideMe() {
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  const std::filesystem::path installed = self.parent_path().parent_path() / LISN_PERF_PYTHON_SITE;
+  if (!ec && std::filesystem::is_directory(installed / "lisn", ec)) return installed.string();
+  return LISN_PERF_PYTHON_BUILD_DIR;
+}
+#endif
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -286,6 +298,30 @@ int main(int argc, char** argv) {
     out["sweep_peak_rss_mb"] = peak_mb;
     std::printf("%-44s %8.1f MB\n", "full sweep, peak RSS", peak_mb);
   }
+  // 6. The Python package: env.step beyond the C++ step, and the real-time factor from Python
+  // (src/python/lisn/perf.py measures; built without the package, nothing).
+#ifdef LISN_PERF_PYTHON
+  {
+    const std::string figures = (std::filesystem::temp_directory_path() / ("lisn_perf_python_" + std::to_string(getpid()) + ".json")).string();
+    std::fflush(stdout);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      setenv("PYTHONPATH", pythonPathBesideMe().c_str(), 1);
+      if (quick) execl(LISN_PERF_PYTHON, LISN_PERF_PYTHON, "-m", "lisn.perf", "--quick", "--json", figures.c_str(), static_cast<char*>(nullptr));
+      else execl(LISN_PERF_PYTHON, LISN_PERF_PYTHON, "-m", "lisn.perf", "--json", figures.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      std::fprintf(stderr, "lisn_perf: %s -m lisn.perf failed (PYTHONPATH %s)\n", LISN_PERF_PYTHON, pythonPathBesideMe().c_str());
+      return 3;
+    }
+    std::ifstream in(figures);
+    out["python"] = Json::parse(in);
+    std::filesystem::remove(figures);
+  }
+#endif
   if (!json_file.empty()) std::ofstream(json_file) << out.dump(2) << "\n";
   return 0;
 }

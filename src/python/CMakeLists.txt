@@ -8,7 +8,7 @@ target_link_libraries(lisn_python PRIVATE lisn_sim lisn_warnings)
 # pybind11's own headers are not ours to warn about.
 target_include_directories(lisn_python SYSTEM PRIVATE ${pybind11_INCLUDE_DIRS})
 
-set(LISN_PYTHON_SOURCES lisn/__init__.py lisn/rewards.py lisn/gym.py)
+set(LISN_PYTHON_SOURCES lisn/__init__.py lisn/rewards.py lisn/gym.py lisn/perf.py)
 foreach(f IN LISTS LISN_PYTHON_SOURCES)
   configure_file(${f} ${LISN_PYTHON_BUILD_DIR}/${f} COPYONLY)
 endforeach()

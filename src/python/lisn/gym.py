@@ -34,13 +34,11 @@ if gymnasium is not None:
             self.action_space = spaces.Box(np.array([-v, -omega]), np.array([v, omega]), dtype=np.float64)
             box = {}
             for key, value in obs.items():
-                if isinstance(value, np.ndarray):
+                if key == "people":  # one row per person: as many rows as the scene has people
+                    box[key] = spaces.Sequence(spaces.Box(-np.inf, np.inf, shape=(7,), dtype=np.float64))
+                elif isinstance(value, np.ndarray):
                     low, high = (0, 255) if value.dtype == np.uint8 else (-np.inf, np.inf)
-                    shape = (None,) + value.shape[1:] if key == "people" else value.shape
-                    if key == "people":
-                        box[key] = spaces.Sequence(spaces.Box(-np.inf, np.inf, shape=(7,), dtype=np.float64))
-                    else:
-                        box[key] = spaces.Box(low, high, shape=shape, dtype=value.dtype)
+                    box[key] = spaces.Box(low, high, shape=value.shape, dtype=value.dtype)
             box["time"] = spaces.Box(0.0, np.inf, shape=(), dtype=np.float64)
             box["instruction"] = spaces.Text(max_length=4096)
             self.observation_space = spaces.Dict(box)
