@@ -25,6 +25,13 @@ target_link_libraries(lisn_tests PRIVATE lisn_test_main lisn::core lisn::modulat
                       PkgConfig::HTTPLIB Threads::Threads lisn_warnings)
 catch_discover_tests(lisn_tests)
 
+# The tests with threads (the VLM client's worker and watchdog, realtime episodes,
+# cancellation) alone, for the tsan preset (.ci/run): ThreadSanitizer needs nothing else, and
+# building every test file under it doubles the job's time. Not built by default.
+add_executable(lisn_thread_tests EXCLUDE_FROM_ALL test_modulation.cpp test_vlm.cpp test_servers.cpp)
+target_link_libraries(lisn_thread_tests PRIVATE lisn_test_main lisn::core lisn::modulation lisn::sim nlohmann_json::nlohmann_json
+                      PkgConfig::HTTPLIB Threads::Threads lisn_warnings)
+
 # Its own executable: it replaces the global operator new to count allocations. Not in a
 # sanitizer build: ASan's own operator new serves the shared libraries there, so even listing
 # the tests reports an alloc-dealloc mismatch.

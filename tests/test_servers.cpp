@@ -237,6 +237,40 @@ TEST_CASE("the prompt quotes the parameters' real defaults and the robot's limit
   CHECK_THAT(system, !Contains("1.57") && !Contains("{{parameters}}"));
 }
 
+TEST_CASE("llama-server without the model's projector: the error says so, and is not retried", "[vlm][servers]") {
+  // llama-server started with -m and no --mmproj answers any image with this 500
+  // (ggml-org/llama.cpp issues 13566 and 15377).
+  httplib::Server fake;
+  std::atomic<int> calls{0};
+  fake.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
+    ++calls;
+    res.status = 500;
+    res.set_content(R"({"error": {"code": 500, "message": "image input is not supported - hint: if this is unexpected, you may need to provide the mmproj", "type": "server_error"}})",
+                    "application/json");
+  });
+  const int port = fake.bind_to_any_port("127.0.0.1");
+  std::thread t([&] { fake.listen_after_bind(); });
+  while (!fake.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  {
+    lisn::VlmConfig cfg;
+    cfg.endpoint = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    cfg.model = "fake";
+    cfg.server = lisn::VlmConfig::Server::kLlamaCpp;
+    cfg.retries = 3;
+    cfg.retry_base_s = 0.0;
+    lisn::VlmModulator vlm(cfg);
+    vlm.request(observation("Follow the doctor."));
+    const auto reply = vlm.wait();
+    REQUIRE(reply);
+    CHECK(reply->modulation.empty());
+    CHECK(calls == 1);  // 5xx is retried, but not this one
+    REQUIRE_FALSE(reply->modulation.notes.empty());
+    CHECK_THAT(reply->modulation.notes.back(), Contains("image input is not supported") && Contains("--mmproj"));
+  }
+  fake.stop();
+  t.join();
+}
+
 TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][servers]") {
   // Round 1 sets a speed and asks perception; round 2 fails: the speed still applies.
   httplib::Server fake;

@@ -155,9 +155,13 @@ class Exchange {
       reply.prompt_tokens += out.prompt_tokens.value_or(0);
       reply.completion_tokens += out.completion_tokens.value_or(0);
       const bool adapts = vlm_protocol::refusesTools(error) || vlm_protocol::imageLimit(error);
-      const bool retryable = !out.quota && !adapts && (r.status == 429 || r.status >= 500);
+      const bool blind = vlm_protocol::refusesImages(error);
+      const bool retryable = !out.quota && !adapts && !blind && (r.status == 429 || r.status >= 500);
       if (error.empty() || !retryable || attempt >= config_.retries) {
         if (out.quota) error += " (insufficient quota: not retried)";
+        if (blind)
+          error += " (the server takes no images, not retried: serve a vision model; llama-server needs the model's "
+                   "projector, --mmproj FILE or -hf; docs/servers.md)";
         return error;
       }
       const double wait = r.retry_after_s ? *r.retry_after_s : config_.retry_base_s * std::pow(2.0, attempt) * rng.uniform(0.5, 1.5);

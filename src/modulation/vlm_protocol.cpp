@@ -125,6 +125,14 @@ bool refusesTools(const std::string& error) {
   return false;
 }
 
+bool refusesImages(const std::string& error) {
+  const std::string e = lower(error);
+  for (const char* sign : {"image input is not supported", "provide the mmproj", "is not a multimodal model",
+                           "does not support image", "does not support vision", "multimodal is not supported"})
+    if (e.find(sign) != std::string::npos) return true;
+  return false;
+}
+
 std::optional<int> imageLimit(const std::string& error) {
   const std::string e = lower(error);
   const auto at = e.find("at most ");

@@ -40,6 +40,9 @@ bool refusesTools(const std::string& error);
 /// The number of images a server's error says a request may carry (vLLM's
 /// "At most N image(s) may be provided in one request."), if it says so.
 std::optional<int> imageLimit(const std::string& error);
+/// Whether a server's error says it takes no images at all (llama-server without the model's
+/// projector, a text-only model on vLLM or Ollama): retrying cannot help, the server must change.
+bool refusesImages(const std::string& error);
 
 /// The JSON protocol's instructions, appended to the system prompt: the exact shape of an
 /// answer, and every tool with its arguments (from the tool schemas).

@@ -8,11 +8,13 @@
 #include "json_bridge.hpp"
 #include "modulator.hpp"
 
+#include <lisn/nav/methods.hpp>
 #include <lisn/sim/results.hpp>
 #include <lisn/sim/task_loader.hpp>
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -49,12 +51,15 @@ PyEnv::PyEnv(const std::string& task, int scenario, const std::string& method, c
     throw py::value_error("lisn.Env runs one task and one method (got task '" + task + "', method '" + method + "')");
   if (max_time) options_.max_time = *max_time;
   if (!modulator_.is_none()) {
-    if (py::isinstance<py::type>(modulator_)) modulator_ = modulator_();  // a class: one instance for the env
+    if (!MethodRegistry::global().at(method).hasSlowLoop())
+      throw py::value_error("method '" + method + "' has no slow loop: a modulator would never be asked (try method='modulator')");
+    if (!py::isinstance<py::type>(modulator_) && !py::hasattr(modulator_, "decide"))
+      throw py::type_error("modulator: expected a lisn.Modulator (an instance, or a class: one instance per episode)");
     options_.backend = "python";
-    const py::handle decider = modulator_;  // kept alive by this env
-    options_.make_modulator = [decider](const sim::BenchJob&) -> std::unique_ptr<Modulator> {
-      py::gil_scoped_acquire gil;
-      return std::make_unique<PyModulator>(py::reinterpret_borrow<py::object>(decider));
+    // Called at each reset, with the GIL: a class gives each episode a fresh instance.
+    options_.make_modulator = [this](const sim::BenchJob&) -> std::unique_ptr<Modulator> {
+      decider_ = py::isinstance<py::type>(modulator_) ? modulator_() : modulator_;
+      return std::make_unique<PyModulator>(decider_);
     };
   }
   tasks_ = sim::loadBenchTasks(options_);
@@ -130,7 +135,9 @@ py::tuple PyEnv::step(const py::object& action) {
   }
   {
     py::gil_scoped_release release;  // a Python modulator takes it back for its decide()
+    const auto t0 = std::chrono::steady_clock::now();
     e.step(command);
+    native_step_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   py::dict info = stepInfo();
   const bool ended = e.ended();
@@ -257,6 +264,8 @@ void bindEnv(py::module_& m) {
       .def("reset", &PyEnv::reset, py::arg("seed") = py::none(), py::arg("options") = py::none())
       .def("step", &PyEnv::step, py::arg("action") = py::none())
       .def("_step_native", &PyEnv::stepNative, py::arg("n"))
+      .def_property_readonly("_native_step_seconds", [](const PyEnv& e) { return e.nativeStepSeconds(); },
+                             "wall seconds spent inside the C++ step by step() since the env was made (lisn.perf)")
       .def("call_tool", &PyEnv::callTool, py::arg("name"))
       .def("people", &PyEnv::people)
       .def("render", &PyEnv::topdown)
@@ -264,6 +273,7 @@ void bindEnv(py::module_& m) {
       .def("trajectory_jsonl", &PyEnv::trajectoryJsonl)
       .def("slow_loop_jsonl", &PyEnv::slowLoopJsonl)
       .def_property_readonly("time", [](PyEnv& e) { return e.episode().time(); })
+      .def_property_readonly("modulator", &PyEnv::decider, "the episode's Python modulator (None without one)")
       .def_property_readonly("ended", [](PyEnv& e) { return e.episode().ended(); })
       .def_property_readonly("task_name", [](const PyEnv& e) { return e.taskName(); })
       .def_property_readonly("instruction", [](const PyEnv& e) { return e.instruction(); })

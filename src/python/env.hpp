@@ -41,6 +41,8 @@ class PyEnv {
   [[nodiscard]] int scenario() const { return scenario_; }
   [[nodiscard]] int repeat() const { return repeat_; }
   [[nodiscard]] std::uint64_t seed() const { return seed_; }
+  [[nodiscard]] double nativeStepSeconds() const { return native_step_s_; }
+  [[nodiscard]] py::object decider() const { return decider_ ? decider_ : py::none(); }
   [[nodiscard]] int scenarios() const { return static_cast<int>(tasks_.tasks.front().scenarios.size()); }
 
  private:
@@ -48,7 +50,8 @@ class PyEnv {
   py::dict observation();
   py::dict stepInfo();
 
-  py::object modulator_;  // a Python modulator, or None
+  py::object modulator_;  // a Python modulator (an instance, or a class), or None
+  py::object decider_;    // the episode's modulator instance
   py::object reward_;     // reward(env, obs, info), or None
   sim::BenchOptions options_;
   sim::BenchTasks tasks_;
@@ -59,6 +62,7 @@ class PyEnv {
   int scenario_ = 1;
   int repeat_ = 0;
   std::uint64_t seed_ = 0;
+  double native_step_s_ = 0.0;  // inside Episode::step, over every step() call
   std::unique_ptr<Modulator> bench_modulator_;
   std::unique_ptr<sim::Episode> episode_;
   std::optional<sim::EpisodeResult> result_;

@@ -43,4 +43,5 @@ PYBIND11_MODULE(_lisn, m) {
     std::vector<std::string> names(std::begin(lisn::sim::kLisnTasks), std::end(lisn::sim::kLisnTasks));
     return names;
   }, "the paper's five tasks, by name");
+  m.def("extra_tasks", &lisn::sim::extraTaskNames, "LISN's own tasks beyond the paper's (docs/tasks.md), by name");
 }

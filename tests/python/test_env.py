@@ -35,10 +35,11 @@ def test_trajectory_is_lisn_bench_s_to_the_byte(lisn_bench, tmp_path, method):
 
 
 def test_navigator_mode_on_every_task_matches_results_json(lisn_bench, tmp_path):
-    out = lisn_bench(["--task", "all", "--scenario", "1", "--repeats", "1"], tmp_path / "bench")
+    out = lisn_bench(["--task", "all", "--task", "extra", "--scenario", "1", "--repeats", "1"], tmp_path / "bench")
     rows = {row["task"]: row for row in json.loads((out / "results.json").read_text())["episodes"]}
-    assert sorted(rows) == sorted(lisn.tasks())
-    for task in lisn.tasks():
+    tasks = lisn.tasks() + lisn.extra_tasks()
+    assert sorted(rows) == sorted(tasks) and len(tasks) == 9
+    for task in tasks:
         env = lisn.Env(task)
         env.reset(seed=0)
         obs, reward, terminated, truncated, info, steps = run_to_end(env)
@@ -55,7 +56,7 @@ def test_navigator_mode_on_every_task_matches_results_json(lisn_bench, tmp_path)
         assert math.isclose(obs["time"], 0.1 * (steps - 1), abs_tol=1e-9)
 
 
-@pytest.mark.parametrize("task", lisn.tasks())
+@pytest.mark.parametrize("task", lisn.tasks() + lisn.extra_tasks())
 def test_raw_control_drives_the_commanded_speed(task):
     # From rest, 0.5 m/s straight on for 1 s. The robot accelerates at its 4 m/s² limit in
     # 50 Hz physics steps: v = 0.08, 0.16, … 0.48, then 0.5 m/s; it moves v·0.02 s a step, so
@@ -176,3 +177,16 @@ def test_a_bad_task_file_raises_task_error_naming_file_and_pointer(tmp_path):
 
 def lisn_task_path(name):
     return os.path.join(os.path.dirname(__file__), "..", "..", "tasks", name + ".json")
+
+
+def test_the_vlm_backend_from_python_with_the_gil_released(fake_openai):
+    # The C++ VLM client's worker thread calls a server that runs in this Python process: the
+    # episode waits for the reply (lockstep) with the GIL released, or it would never come.
+    from conftest import FakeOpenAI
+    env = lisn.Env("public_area", max_time=12,
+                   args=["--backend", "vlm", "--endpoint", fake_openai, "--model", "fake-vl"])
+    env.reset(seed=0)
+    run_to_end(env)
+    assert len(FakeOpenAI.requests) == 2  # at 0 and 10 s
+    events = [json.loads(line) for line in env.slow_loop_jsonl().splitlines()]
+    assert [e["applied"] for e in events] == ["max_lin_vel=1.2"]  # 0 + 7.09 s; the second lands after 12 s

@@ -1,14 +1,14 @@
 # SPDX-License-Identifier: Apache-2.0
 # examples/python/ run as a user runs them; the VLM one against a fake OpenAI-compatible server.
 import base64
-import http.server
 import json
 import os
 import subprocess
 import sys
-import threading
 
 import pytest
+
+from conftest import FakeOpenAI
 
 
 def run_example(examples_dir, name, *args):
@@ -32,37 +32,6 @@ def test_random_policy(examples_dir):
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert len(lines) == 2 and all(line.startswith("episode ") and " steps, return " in line for line in lines)
-
-
-class FakeOpenAI(http.server.BaseHTTPRequestHandler):
-    requests = []
-
-    def do_POST(self):
-        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
-        FakeOpenAI.requests.append((self.path, self.headers.get("Authorization"), body))
-        reply = {"id": "x", "object": "chat.completion", "model": body["model"], "choices": [{
-            "index": 0, "finish_reason": "tool_calls", "message": {"role": "assistant", "content": "slowing down",
-                "tool_calls": [{"id": "c1", "type": "function", "function": {
-                    "name": "update_sfm_param", "arguments": json.dumps({"param_name": "max_lin_vel", "value": 1.2})}}]}}]}
-        data = json.dumps(reply).encode()
-        self.send_response(200)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(data)))
-        self.end_headers()
-        self.wfile.write(data)
-
-    def log_message(self, *args):
-        pass
-
-
-@pytest.fixture()
-def fake_openai():
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), FakeOpenAI)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    FakeOpenAI.requests = []
-    yield "http://127.0.0.1:%d/v1" % server.server_address[1]
-    server.shutdown()
 
 
 def test_vlm_modulator_against_a_fake_server(examples_dir, tmp_path, fake_openai):

@@ -139,3 +139,20 @@ def test_run_bench_errors():
         lisn.run_bench("no_such_task")
     with pytest.raises(TypeError, match="lisn.Modulator subclass or a factory"):
         lisn.run_bench("public_area", modulator=Recorder())  # an instance: each episode needs its own
+
+
+def test_env_modulator_instances_and_classes():
+    with pytest.raises(ValueError, match="method 'sfm' has no slow loop"):
+        lisn.Env("public_area", method="sfm", modulator=Recorder)
+    with pytest.raises(TypeError, match="expected a lisn.Modulator"):
+        lisn.Env("public_area", modulator=42)
+    by_class = lisn.Env("public_area", modulator=Recorder, max_time=1)
+    by_class.reset(seed=0)
+    first = by_class.modulator
+    by_class.reset()
+    assert isinstance(first, Recorder) and by_class.modulator is not first  # one per episode
+    instance = Recorder()
+    kept = lisn.Env("public_area", modulator=instance, max_time=1)
+    kept.reset(seed=0)
+    kept.reset()
+    assert kept.modulator is instance

@@ -42,6 +42,7 @@ from ._lisn import (  # noqa: F401  (the public names)
     UsageError,
     _Env,
     _run_bench,
+    extra_tasks,
     system_prompt,
     tasks,
     tasks_dir,
@@ -49,7 +50,7 @@ from ._lisn import (  # noqa: F401  (the public names)
 )
 
 __all__ = [
-    "Env", "Modulator", "Observation", "RuleModulator", "run_bench", "system_prompt", "tasks", "tasks_dir", "tool_schemas",
+    "Env", "Modulator", "Observation", "RuleModulator", "run_bench", "system_prompt", "tasks", "extra_tasks", "tasks_dir", "tool_schemas",
     "Error", "TaskError", "UsageError", "ParamError", "EpisodeCancelled",
 ]
 
@@ -95,7 +96,8 @@ class Env(_Env):
               (H×W float32, m), "people" (N×7 float64: id, x, y, vx, vy, radius, visible),
               "topdown" (the map from above, H×W×3 uint8). Always: "robot" (x, y, yaw, v,
               omega), "time" and "instruction".
-    modulator a lisn.Modulator (instance or class) as the slow loop; None: the rules
+    modulator a lisn.Modulator as the slow loop: an instance (kept across resets) or a class
+              (a fresh instance each episode, env.modulator); None: the rules
     reward     reward(env, obs, info) -> float; None: the reward is 0 (the paper defines no
               reward; lisn.rewards.SocialNavReward is an example built from the metrics)
     args      more lisn_bench flags (["--backend", "vlm", "--endpoint", URL, "--model", M])

@@ -3,10 +3,11 @@
 C++ step, and the real-time factor of an environment stepped from Python. A benchmark, never a
 test. lisn_perf runs it (`python3 -m lisn.perf --json FILE`); it also runs alone.
 
-Per task, the same episode (scenario 1, seed 0, the navigator driving, camera off) is stepped
-to its end twice: in C++ alone (Env._step_native) and by env.step(None) from Python. The
-difference of the mean step times is the Python overhead: the call, the action's parsing, the
-observation's arrays and dicts. Episodes alternate, and the median over the repetitions is kept.
+Per task, one episode (scenario 1, seed 0, the navigator driving, camera off) is stepped to its
+end by env.step(None) from Python. Its overhead is the wall time of the loop less the time
+spent inside the C++ Episode::step, which the env measures around each call: the call, the
+action's parsing, the observation's arrays and dicts, the loop itself. The same episode is also
+stepped in C++ alone (Env._step_native) for the step's own cost. Medians over the repetitions.
 """
 import argparse
 import json
@@ -19,7 +20,7 @@ import lisn
 
 def measure(task, observe, repetitions):
     env = lisn.Env(task, observe=observe)
-    native, python, rtf = [], [], []
+    native, python, overhead, rtf = [], [], [], []
     for _ in range(repetitions):
         env.reset(seed=0)
         t0 = time.perf_counter()
@@ -27,6 +28,7 @@ def measure(task, observe, repetitions):
         native.append((time.perf_counter() - t0) / steps)
         env.reset(seed=0)
         n = 0
+        inside0 = env._native_step_seconds
         t0 = time.perf_counter()
         while True:
             _, _, terminated, truncated, _ = env.step(None)
@@ -35,10 +37,12 @@ def measure(task, observe, repetitions):
                 break
         wall = time.perf_counter() - t0
         python.append(wall / n)
+        # Beyond the C++ step: the step's wall time less the time inside Episode::step, as the
+        # env measured it around each call (the same steps: no noise between two runs).
+        overhead.append((wall - (env._native_step_seconds - inside0)) / n)
         rtf.append(env.time / wall)
     return {"native_step_us": 1e6 * statistics.median(native), "python_step_us": 1e6 * statistics.median(python),
-            "overhead_us": 1e6 * (statistics.median(python) - statistics.median(native)),
-            "rtf": statistics.median(rtf), "steps": n}
+            "overhead_us": 1e6 * statistics.median(overhead), "rtf": statistics.median(rtf), "steps": n}
 
 
 def main(argv=None):
