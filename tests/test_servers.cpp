@@ -27,6 +27,30 @@ using nlohmann::json;
 
 namespace {
 
+// A fake server on 127.0.0.1 answering chat completions with `handler`, on its own thread
+// while in scope.
+class LocalServer {
+ public:
+  explicit LocalServer(httplib::Server::Handler handler) {
+    server_.Post("/v1/chat/completions", std::move(handler));
+    port_ = server_.bind_to_any_port("127.0.0.1");
+    thread_ = std::thread([this] { server_.listen_after_bind(); });
+    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ~LocalServer() {
+    server_.stop();
+    thread_.join();
+  }
+  LocalServer(const LocalServer&) = delete;
+  LocalServer& operator=(const LocalServer&) = delete;
+  [[nodiscard]] std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+
+ private:
+  httplib::Server server_;
+  std::thread thread_;
+  int port_ = 0;
+};
+
 // How a fake server family behaves.
 struct Family {
   const char* name;
@@ -40,26 +64,18 @@ struct Family {
 
 class FamilyServer {
  public:
-  explicit FamilyServer(Family f) : family_(f) {
-    server_.Post("/v1/chat/completions", [this](const httplib::Request& req, httplib::Response& res) {
-      const json body = json::parse(req.body);
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        requests_.push_back(body);
-      }
-      const auto [status, reply] = answer(body);
-      res.status = status;
-      res.set_content(reply.dump(), "application/json");
-    });
-    port_ = server_.bind_to_any_port("127.0.0.1");
-    thread_ = std::thread([this] { server_.listen_after_bind(); });
-    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  ~FamilyServer() {
-    server_.stop();
-    thread_.join();
-  }
-  std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+  explicit FamilyServer(Family f)
+      : family_(f), server_([this](const httplib::Request& req, httplib::Response& res) {
+          const json body = json::parse(req.body);
+          {
+            std::lock_guard<std::mutex> lock(mu_);
+            requests_.push_back(body);
+          }
+          const auto [status, reply] = answer(body);
+          res.status = status;
+          res.set_content(reply.dump(), "application/json");
+        }) {}
+  std::string endpoint() const { return server_.endpoint(); }
   std::vector<json> requests() {
     std::lock_guard<std::mutex> lock(mu_);
     return requests_;
@@ -117,11 +133,9 @@ class FamilyServer {
   }
 
   Family family_;
-  httplib::Server server_;
-  int port_ = 0;
-  std::thread thread_;
   std::mutex mu_;
   std::vector<json> requests_;
+  LocalServer server_;  // last: it goes (and stops answering) before what its handler reads
 };
 
 // An observation with the default controller parameters.
@@ -240,20 +254,16 @@ TEST_CASE("the prompt quotes the parameters' real defaults and the robot's limit
 TEST_CASE("llama-server without the model's projector: the error says so, and is not retried", "[vlm][servers]") {
   // llama-server started with -m and no --mmproj answers any image with this 500
   // (ggml-org/llama.cpp issues 13566 and 15377).
-  httplib::Server fake;
   std::atomic<int> calls{0};
-  fake.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
+  LocalServer fake([&](const httplib::Request&, httplib::Response& res) {
     ++calls;
     res.status = 500;
     res.set_content(R"({"error": {"code": 500, "message": "image input is not supported - hint: if this is unexpected, you may need to provide the mmproj", "type": "server_error"}})",
                     "application/json");
   });
-  const int port = fake.bind_to_any_port("127.0.0.1");
-  std::thread t([&] { fake.listen_after_bind(); });
-  while (!fake.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   {
     lisn::VlmConfig cfg;
-    cfg.endpoint = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    cfg.endpoint = fake.endpoint();
     cfg.model = "fake";
     cfg.server = lisn::VlmConfig::Server::kLlamaCpp;
     cfg.retries = 3;
@@ -267,15 +277,12 @@ TEST_CASE("llama-server without the model's projector: the error says so, and is
     REQUIRE_FALSE(reply->modulation.notes.empty());
     CHECK_THAT(reply->modulation.notes.back(), Contains("image input is not supported") && Contains("--mmproj"));
   }
-  fake.stop();
-  t.join();
 }
 
 TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][servers]") {
   // Round 1 sets a speed and asks perception; round 2 fails: the speed still applies.
-  httplib::Server fake;
   int calls = 0;
-  fake.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
+  LocalServer fake([&](const httplib::Request&, httplib::Response& res) {
     if (++calls == 1) {
       const json tc = json::array({{{"id", "a"}, {"type", "function"}, {"function", {{"name", "update_sfm_param"}, {"arguments", R"({"param_name": "max_lin_vel", "value": 0.7})"}}}},
                                    {{"id", "b"}, {"type", "function"}, {"function", {{"name", "segment_social_entities"}, {"arguments", R"({"object_names": "doctor"})"}}}}});
@@ -285,12 +292,9 @@ TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][s
       res.set_content(R"({"error": {"message": "overloaded"}})", "application/json");
     }
   });
-  const int port = fake.bind_to_any_port("127.0.0.1");
-  std::thread t([&] { fake.listen_after_bind(); });
-  while (!fake.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   {
     lisn::VlmConfig cfg;
-    cfg.endpoint = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    cfg.endpoint = fake.endpoint();
     cfg.model = "fake";
     cfg.retries = 0;
     lisn::VlmModulator vlm(cfg);
@@ -301,8 +305,6 @@ TEST_CASE("a failed later round keeps what the earlier rounds applied", "[vlm][s
     CHECK(reply->modulation.params[0] == std::pair<std::string, double>{"max_lin_vel", 0.7});
     CHECK_THAT(reply->modulation.notes.back(), Contains("overloaded") && Contains("(round 2)"));
   }
-  fake.stop();
-  t.join();
 }
 
 TEST_CASE("the response cache: a rerun of an episode makes no call and gives the same episode", "[vlm][servers]") {
@@ -337,9 +339,8 @@ TEST_CASE("the response cache: a rerun of an episode makes no call and gives the
 }
 
 TEST_CASE("the in-flight cap (max_inflight) holds across modulators", "[vlm][servers]") {
-  httplib::Server slow;
   std::atomic<int> now{0}, most{0};
-  slow.Post("/v1/chat/completions", [&](const httplib::Request&, httplib::Response& res) {
+  LocalServer slow([&](const httplib::Request&, httplib::Response& res) {
     const int n = ++now;
     for (int m = most.load(); n > m && !most.compare_exchange_weak(m, n);) {
     }
@@ -347,13 +348,10 @@ TEST_CASE("the in-flight cap (max_inflight) holds across modulators", "[vlm][ser
     --now;
     res.set_content(R"({"choices": [{"message": {"role": "assistant", "content": "ok"}}]})", "application/json");
   });
-  const int port = slow.bind_to_any_port("127.0.0.1");
-  std::thread t([&] { slow.listen_after_bind(); });
-  while (!slow.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   auto concurrent = [&](int cap) {
     most = 0;
     lisn::VlmConfig cfg;
-    cfg.endpoint = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+    cfg.endpoint = slow.endpoint();
     cfg.model = "fake";
     cfg.max_inflight = cap;
     std::vector<std::unique_ptr<lisn::VlmModulator>> vlms;
@@ -364,6 +362,4 @@ TEST_CASE("the in-flight cap (max_inflight) holds across modulators", "[vlm][ser
   };
   CHECK(concurrent(1) == 1);
   CHECK(concurrent(0) >= 2);  // without the cap they overlap (each call takes 300 ms)
-  slow.stop();
-  t.join();
 }
