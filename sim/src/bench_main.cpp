@@ -3,6 +3,7 @@
 #include "lisn/nav/methods.hpp"
 #include "lisn/sim/bench.hpp"
 #include "lisn/sim/feasibility.hpp"
+#include "lisn/sim/report.hpp"
 #include "lisn/sim/results.hpp"
 #include "lisn/sim/task_loader.hpp"
 
@@ -104,7 +105,7 @@ int run(const std::vector<std::string>& args) {
   printBenchTables(o, run);
   if (o.out) {
     writeBenchOutputs(*o.out, o, run);
-    std::printf("wrote %s/results.json, summary.csv, timing.json, trajectories/, plots/ (and a <task>_overview.svg each)\n",
+    std::printf("wrote %s/results.json, summary.csv, timing.json, trajectories/, plots/ (and a <task>_overview.svg each), report.html\n",
                 o.out->c_str());
   }
   return run.interrupted ? 3 : 0;
@@ -120,6 +121,12 @@ int benchMain(int argc, char** argv) {
       return args.empty() ? 2 : 0;
     }
     if (args[0] == "merge") return runMerge({args.begin() + 1, args.end()});
+    if (args[0] == "report") {
+      if (args.size() != 2) throw UsageError("usage: lisn_bench report DIR (a run's --out, or a merge's)");
+      const ReportSummary r = writeReport(args[1]);
+      std::printf("wrote %s/report.html: %zu episodes, %zu with a replay\n", args[1].c_str(), r.episodes, r.replays);
+      return 0;
+    }
     if (args[0] == "--list") {
       printList();
       return 0;

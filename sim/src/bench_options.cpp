@@ -183,6 +183,7 @@ usage:
   lisn_bench --task <name|path.json|all|extra> [options]
   lisn_bench --list
   lisn_bench merge DIR... --out DIR
+  lisn_bench report DIR      (re)write DIR/report.html, the interactive report of a run or a merge
 
 options:
   --task T          a task name (follow_doctor, reception_desk, public_area, forklift_hurry,

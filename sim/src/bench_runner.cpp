@@ -183,6 +183,9 @@ BenchRun runBench(const BenchOptions& o, const BenchTasks& tasks) {
   for (auto& t : pool) t.join();
   std::signal(SIGINT, previous_int);
   std::signal(SIGTERM, previous_term);
+  // A failure or a signal stopped this run; episodes run later (a program's next runBench, a
+  // lisn.Env) must not find their calls cancelled.
+  g_interrupted = false;
   if (tty) std::fputc('\n', stderr);
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (failure) throw std::runtime_error(*failure);

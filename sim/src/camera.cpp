@@ -265,8 +265,9 @@ void Renderer::renderCamera(const World& world, const CameraSpec& spec, CameraFr
   const bool colour = fill == Fill::kAll;
   if (!colour) {
     out.image = Image();
-  } else if (out.image.width != W || out.image.height != H) {
-    out.image = Image(W, H);
+  } else if (out.image.width != W || out.image.height != H ||
+             out.image.rgb.size() != 3 * static_cast<std::size_t>(W) * static_cast<std::size_t>(H)) {
+    out.image = Image(W, H);  // (a frame moved from keeps its size but not its pixels)
   }
   // Sized only: the ceiling-and-floor pass below writes every pixel of both buffers.
   const std::size_t n = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);

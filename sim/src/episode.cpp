@@ -98,7 +98,7 @@ class SlowLoopEyes {
   // Renders the view at `t` into `obs` (and keeps it in `views` when asked).
   void look(const World& world, bool numbered_candidates, double t, Observation& obs, std::vector<RequestView>& views) {
     reclaimFrame();
-    CameraFrame frame = std::move(spare_frame_);
+    CameraFrame frame = std::exchange(spare_frame_, CameraFrame{});  // none to reuse when the last is still held
     // Only a view sent or kept needs colour; perception reads depth and instances.
     const bool view_wanted = config_.encode_view || config_.keep_views;
     renderer_->renderCamera(world, config_.camera, frame, view_wanted ? Renderer::Fill::kAll : Renderer::Fill::kDepthAndInstance);
@@ -172,6 +172,7 @@ void recordSample(EpisodeRecord& rec, const World& world, double t, const RobotS
   rec.robot.push_back(robot.pose);
   rec.linear_velocity.push_back(robot.linear_velocity);
   for (std::size_t i = 0; i < world.pedestrians().size(); ++i) rec.people[i].positions.push_back(world.pedestrians()[i].position);
+  for (std::size_t i = 0; i < world.dynamicObjects().size(); ++i) rec.objects[i].poses.push_back(world.dynamicObjects()[i].pose);
 }
 
 void finishTiming(EpisodeTiming& timing, std::vector<double>& step_us) {
@@ -222,6 +223,7 @@ struct Episode::State {
       result.pedestrian_names.push_back(p.spec->name);
       result.pedestrian_types.push_back(p.spec->type);
     }
+    for (const DynamicObjectState& o : world.dynamicObjects()) result.record.objects.push_back({o.id, o.spec->name, {}});
     result.record.robot_radius = config.world.robot.radius;
     result.end_reason = "timeout";
     // Step 0's scan and perception, taken now so that the episode's state before its first

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // The files of a run: results.json, summary.csv, timing.json, trajectories, plots, views.
 #include "lisn/sim/results.hpp"
+#include "lisn/sim/report.hpp"
 
 #include "bench_files.hpp"
 #include "bench_summary.hpp"
@@ -70,6 +71,13 @@ double milli(double v) { return std::isfinite(v) ? std::round(v * 1000.0) / 1000
 }  // namespace
 
 std::string trajectoryJsonl(const EpisodeRecord& rec) {
+  // Each collision on the first sample at or after it (the last, if it came after that).
+  std::vector<std::vector<const CollisionEvent*>> hits(rec.t.size());
+  for (const CollisionEvent& c : rec.collisions) {
+    if (rec.t.empty()) break;
+    const auto at = std::lower_bound(rec.t.begin(), rec.t.end(), c.t - 1e-9);
+    hits[at == rec.t.end() ? rec.t.size() - 1 : static_cast<std::size_t>(at - rec.t.begin())].push_back(&c);
+  }
   std::string out;
   for (std::size_t k = 0; k < rec.t.size(); ++k) {
     Json line{{"t", milli(rec.t[k])}, {"x", milli(rec.robot[k].position.x())}, {"y", milli(rec.robot[k].position.y())},
@@ -77,6 +85,18 @@ std::string trajectoryJsonl(const EpisodeRecord& rec) {
     Json people = Json::object();
     for (const PersonTrack& p : rec.people) people[p.name] = {milli(p.positions[k].x()), milli(p.positions[k].y())};
     line["people"] = people;
+    if (!rec.objects.empty()) {  // the scene's moving objects (Forklift tasks), x, y, yaw
+      Json objects = Json::object();
+      for (const ObjectTrack& o : rec.objects)
+        objects[o.name] = {milli(o.poses[k].position.x()), milli(o.poses[k].position.y()), milli(o.poses[k].yaw)};
+      line["objects"] = objects;
+    }
+    if (!hits[k].empty()) {
+      Json collisions = Json::array();
+      for (const CollisionEvent* c : hits[k])
+        collisions.push_back({{"t", milli(c->t)}, {"kind", c->kind == CollisionEvent::Kind::kPerson ? "person" : "obstacle"}, {"other", c->other_name}});
+      line["collisions"] = collisions;
+    }
     out += dumpJson(line) + "\n";
   }
   return out;
@@ -177,6 +197,7 @@ void writeBenchOutputs(const fs::path& dir, const BenchOptions& o, const BenchRu
   }
   for (const auto& [name, runs] : by_task)
     writeFileAtomically(dir / "plots" / (name + "_overview.svg"), overviewSvg(*task_of[name], runs));
+  writeReport(dir);
 }
 
 MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::path& out) {
@@ -245,6 +266,7 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
   }
   writeFileAtomically(out / "results.json", dumpJson(resultsJson(config, result.run_episodes, !result.complete(), merged, rows), 1) + "\n");
   writeCsv(out / "summary.csv", rows);
+  writeReport(out);  // the tables and the list; the replays are in the parts' reports
   return result;
 }
 

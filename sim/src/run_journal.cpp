@@ -33,6 +33,10 @@ std::size_t removeEarlierOutputs(const fs::path& dir) {
   };
   removeIn("trajectories", ".jsonl");
   removeIn("plots", ".svg");
+  remove(dir / "report.html");  // the report (lisn/sim/report.hpp): its page, script, style and data
+  removeIn("report", ".js");
+  removeIn("report", ".css");
+  removeIn(fs::path("report") / "data", ".js");
   for (const auto& view_dir : fs::directory_iterator(dir / "views", ec)) {
     if (!view_dir.is_directory()) continue;
     for (const auto& entry : fs::directory_iterator(view_dir.path(), ec))

@@ -70,8 +70,17 @@ bool runBenchPython(const std::vector<std::string>& args, const std::vector<std:
     const py::handle make = factory;  // the caller's frame keeps it alive for the run
     o.make_modulator = [make, &first](const sim::BenchJob&) -> std::unique_ptr<Modulator> {
       py::gil_scoped_acquire gil;
-      return std::make_unique<RecordingPyModulator>(make(), first);  // one instance per episode
+      try {
+        return std::make_unique<RecordingPyModulator>(make(), first);  // one instance per episode
+      } catch (...) {  // the factory's own exception, or a product without decide()
+        std::lock_guard<std::mutex> lock(first.mutex);
+        if (!first.error) first.error = std::current_exception();
+        throw;
+      }
     };
+    bool any_slow_loop = false;
+    for (const std::string& m : o.methods) any_slow_loop = any_slow_loop || MethodRegistry::global().at(m).hasSlowLoop();
+    if (!any_slow_loop) throw py::value_error("modulator: none of the methods has a slow loop, so it would never be asked");
   }
   const sim::BenchTasks tasks = sim::loadBenchTasks(o);
   sim::BenchRun run;

@@ -72,7 +72,12 @@ PyEnv::PyEnv(const std::string& task, int scenario, const std::string& method, c
   instruction_ = py::str(t.instruction);
 }
 
-PyEnv::~PyEnv() = default;
+PyEnv::~PyEnv() {
+  try {
+    endEpisode();
+  } catch (...) {  // nothing to report to
+  }
+}
 
 const sim::Renderer& PyEnv::renderer() {
   if (!renderer_) {
@@ -83,34 +88,44 @@ const sim::Renderer& PyEnv::renderer() {
 }
 
 sim::Episode& PyEnv::episode() {
+  if (busy_) throw Error("lisn.Env: the env is stepping (called from decide() or another thread while step() runs)");
   if (!episode_) throw Error("lisn.Env: call reset() first");
   return *episode_;
 }
 
 py::tuple PyEnv::reset(std::optional<std::uint64_t> seed, std::optional<py::dict> options) {
+  if (busy_) throw Error("lisn.Env.reset: the env is stepping (called from decide(), a reward, or another thread)");
+  // Parsed and checked before anything changes: a bad reset leaves the env as it was.
+  std::uint64_t next_seed = seed_;
+  int next_repeat = repeat_, next_scenario = scenario_;
   if (seed) {
-    seed_ = *seed;
-    repeat_ = 0;
+    next_seed = *seed;
+    next_repeat = 0;
   } else if (episode_) {
-    ++repeat_;  // Gymnasium: a reset without a seed is the next episode of the same stream
+    ++next_repeat;  // Gymnasium: a reset without a seed is the next episode of the same stream
   }
   if (options) {
     for (const auto& [key, value] : *options) {
       const std::string k = py::str(key);
-      if (k == "repeat") repeat_ = value.cast<int>();
-      else if (k == "scenario") scenario_ = value.cast<int>();
-      else throw py::value_error("reset options: unknown key '" + k + "': expected 'repeat' or 'scenario'");
+      if (k != "repeat" && k != "scenario") throw py::value_error("reset options: unknown key '" + k + "': expected 'repeat' or 'scenario'");
+      if (!py::isinstance<py::int_>(value) || py::isinstance<py::bool_>(value))
+        throw py::type_error("reset options: '" + k + "' must be an int, got " + std::string(py::str(py::repr(value))));
+      const auto v = value.cast<long long>();  // a Python int: any size; ours: an int
+      if (v < 0 || v > 1'000'000'000)
+        throw py::value_error("reset options: '" + k + "' = " + std::to_string(v) + ": expected 0 or more (and at most 10^9)");
+      (k == "repeat" ? next_repeat : next_scenario) = static_cast<int>(v);
     }
   }
   const sim::Task& t = tasks_.tasks.front();
-  if (scenario_ < 1 || scenario_ > static_cast<int>(t.scenarios.size()))
-    throw py::value_error("scenario " + std::to_string(scenario_) + ": task '" + t.name + "' has scenarios 1.." +
+  if (next_scenario < 1 || next_scenario > static_cast<int>(t.scenarios.size()))
+    throw py::value_error("scenario " + std::to_string(next_scenario) + ": task '" + t.name + "' has scenarios 1.." +
                           std::to_string(t.scenarios.size()));
-  if (repeat_ < 0) throw py::value_error("repeat " + std::to_string(repeat_) + ": expected 0 or more");
-  episode_.reset();  // the old episode goes before its modulator
-  bench_modulator_.reset();
-  result_.reset();
-  const sim::BenchJob job{&t, options_.methods.front(), static_cast<std::size_t>(scenario_ - 1), repeat_, renderer_};
+  if (next_repeat < 0) throw py::value_error("repeat " + std::to_string(next_repeat) + ": expected 0 or more");
+  const sim::BenchJob job{&t, options_.methods.front(), static_cast<std::size_t>(next_scenario - 1), next_repeat, renderer_};
+  endEpisode();
+  seed_ = next_seed;
+  repeat_ = next_repeat;
+  scenario_ = next_scenario;
   sim::BenchEpisode setup = sim::benchEpisode(job, options_);
   bench_modulator_ = std::move(setup.modulator);
   if (!setup.config.renderer && (observe_camera_ || observe_depth_ || observe_topdown_)) setup.config.renderer = &renderer();
@@ -118,6 +133,15 @@ py::tuple PyEnv::reset(std::optional<std::uint64_t> seed, std::optional<py::dict
   episode_ = std::make_unique<sim::Episode>(t, job.scenario, repeat_, seed_, bench_modulator_.get(), setup.config);
   py::dict info = stepInfo();
   return py::make_tuple(observation(), info);
+}
+
+void PyEnv::endEpisode() {
+  // Without the GIL: on the realtime clock the episode waits for a reply in flight as it goes,
+  // which a server in this process must be free to send. PyModulator takes the GIL itself.
+  py::gil_scoped_release release;
+  episode_.reset();  // the episode goes before its modulator
+  bench_modulator_.reset();
+  result_.reset();
 }
 
 py::tuple PyEnv::step(const py::object& action) {
@@ -134,6 +158,13 @@ py::tuple PyEnv::step(const py::object& action) {
     command = sim::Episode::Command{v[0], v[1]};
   }
   {
+    // busy_ while the GIL is out: decide(), or another thread, must not reset or step this env
+    // under the episode's feet.
+    busy_ = true;
+    struct Done {
+      bool& busy;
+      ~Done() { busy = false; }
+    } done{busy_};
     py::gil_scoped_release release;  // a Python modulator takes it back for its decide()
     const auto t0 = std::chrono::steady_clock::now();
     e.step(command);
@@ -141,25 +172,31 @@ py::tuple PyEnv::step(const py::object& action) {
   }
   py::dict info = stepInfo();
   const bool ended = e.ended();
+  bool truncated = false;
   if (ended) {
     result_ = e.finish();
     info["end_reason"] = result_->end_reason;
     info["success"] = result_->metrics.success;
     info["metrics"] = fromJson(sim::metricsJson(result_->metrics));
+    truncated = result_->end_reason == "timeout";
   }
   py::object obs = observation();
-  double reward = 0.0;
+  double reward = 0.0;  // last: the reward function may do anything with the env, reset it too
   if (!reward_.is_none()) reward = reward_(py::cast(this, py::return_value_policy::reference), obs, info).cast<double>();
-  const bool truncated = ended && result_->end_reason == "timeout";
   return py::make_tuple(obs, reward, ended && !truncated, truncated, info);
 }
 
 int PyEnv::stepNative(int n) {
   sim::Episode& e = episode();
-  int done = 0;
+  int steps = 0;
+  busy_ = true;
+  struct Done {
+    bool& busy;
+    ~Done() { busy = false; }
+  } done{busy_};
   py::gil_scoped_release release;
-  while (done < n && e.step()) ++done;
-  return done;
+  while (steps < n && e.step()) ++steps;
+  return steps;
 }
 
 py::dict PyEnv::stepInfo() {

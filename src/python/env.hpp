@@ -47,6 +47,7 @@ class PyEnv {
 
  private:
   const sim::Renderer& renderer();
+  void endEpisode();
   py::dict observation();
   py::dict stepInfo();
 
@@ -63,6 +64,7 @@ class PyEnv {
   int repeat_ = 0;
   std::uint64_t seed_ = 0;
   double native_step_s_ = 0.0;  // inside Episode::step, over every step() call
+  bool busy_ = false;           // step() runs (the GIL released): no reset, step or look meanwhile
   std::unique_ptr<Modulator> bench_modulator_;
   std::unique_ptr<sim::Episode> episode_;
   std::optional<sim::EpisodeResult> result_;

@@ -73,11 +73,23 @@ Decision decisionFrom(const py::handle& value, const std::string& who) {
     }
     calls_held = dict.contains("calls") ? py::object(dict["calls"]) : py::object(py::none());
     calls = calls_held;
-    if (dict.contains("text")) d.text = py::str(dict["text"]);
-    if (dict.contains("notes"))
-      for (const py::handle& n : dict["notes"]) d.notes.push_back(py::str(n));
-    if (dict.contains("not_understood") && !dict["not_understood"].is_none())
-      d.not_understood = py::str(dict["not_understood"]).cast<std::string>();
+    auto text = [&](const char* key) -> std::optional<std::string> {
+      if (!dict.contains(key) || dict[key].is_none()) return std::nullopt;
+      if (!py::isinstance<py::str>(dict[key]))
+        throw py::type_error(who + ".decide() returned '" + key + "' as " + std::string(py::str(py::type::of(dict[key]))) + ": expected a str");
+      return dict[key].cast<std::string>();
+    };
+    d.text = text("text").value_or("");
+    d.not_understood = text("not_understood");
+    if (dict.contains("notes") && !dict["notes"].is_none()) {
+      if (!py::isinstance<py::list>(dict["notes"]) && !py::isinstance<py::tuple>(dict["notes"]))
+        throw py::type_error(who + ".decide() returned 'notes' as " + std::string(py::str(py::type::of(dict["notes"]))) +
+                             ": expected a list of str");
+      for (const py::handle& n : dict["notes"]) {
+        if (!py::isinstance<py::str>(n)) throw py::type_error(who + ".decide() returned a note that is not a str");
+        d.notes.push_back(n.cast<std::string>());
+      }
+    }
   }
   if (calls.is_none()) return d;
   if (!py::isinstance<py::list>(calls) && !py::isinstance<py::tuple>(calls))
@@ -86,6 +98,14 @@ Decision decisionFrom(const py::handle& value, const std::string& who) {
   int index = 0;
   for (const py::handle& c : calls) d.calls.push_back(toolCallFrom(c, index++));
   return d;
+}
+
+// The perception tools answer about the request's view, while decide() runs.
+void requirePerception(const PyObservation& o, const char* what) {
+  if (!o.building)
+    throw Error(std::string(what) + ": the perception tools answer only inside decide(), about its request's view (its data stay "
+                "readable after)");
+  if (!o.obs.perception) throw Error(std::string(what) + ": this observation has no perception tools");
 }
 
 }  // namespace
@@ -141,9 +161,16 @@ Modulation PyModulator::compute(const Observation& obs) {
   // call_tool inside decide() goes through this modulator's dispatcher, into `m`.
   pyobs->dispatcher = dispatcher_;
   pyobs->building = &m;
+  // After decide() the observation keeps its data, not its perception tools: they read the
+  // episode's perception, which goes with the episode, and holding the view would keep the
+  // episode from reusing its frame.
   struct Detach {
     PyObservation& o;
-    ~Detach() { o.building = nullptr; }
+    ~Detach() {
+      o.building = nullptr;
+      o.obs.perception = nullptr;
+      o.obs.perception_owner.reset();
+    }
   } detach{*pyobs};
   py::object result = decider_.attr("decide")(pyobs);
   const Decision d = decisionFrom(result, name_);
@@ -164,7 +191,8 @@ void bindModulators(py::module_& m) {
   py::class_<PyObservation, std::shared_ptr<PyObservation>>(m, "Observation", R"doc(
 What a modulator's decide() is given at a slow-loop request: the instruction, the time, the
 robot, the controller's parameters, the fast loop's report, the view (JPEG) and the perception
-tools that answer about it. It stays usable after decide() returns.)doc")
+tools that answer about it. Its data stay readable after decide() returns; its tools
+(segment, point, call_tool) answer only inside decide().)doc")
       .def_property_readonly("time", [](const PyObservation& o) { return o.obs.time_s; }, "sim time of the request, s")
       .def_property_readonly("instruction", [](const PyObservation& o) { return o.obs.instruction; })
       .def_property_readonly(
@@ -229,10 +257,19 @@ tools that answer about it. It stays usable after decide() returns.)doc")
       .def(
           "segment",
           [](const PyObservation& o, const py::object& names) {
-            if (!o.obs.perception) throw Error("this observation has no perception tools");
+            requirePerception(o, "segment");
             std::vector<std::string> list;
-            if (py::isinstance<py::str>(names)) list.push_back(names.cast<std::string>());
-            else list = names.cast<std::vector<std::string>>();
+            if (py::isinstance<py::str>(names)) {
+              list.push_back(names.cast<std::string>());
+            } else {
+              if (!py::isinstance<py::list>(names) && !py::isinstance<py::tuple>(names))
+                throw py::type_error("Observation.segment: expected a name or a list of names, got " +
+                                     std::string(py::str(py::type::of(names))));
+              for (const py::handle& n : names) {
+                if (!py::isinstance<py::str>(n)) throw py::type_error("Observation.segment: every name must be a str");
+                list.push_back(n.cast<std::string>());
+              }
+            }
             py::list out;
             for (const PerceivedInstance& p : o.obs.perception->segment(list)) out.append(instanceDict(p));
             return out;
@@ -241,7 +278,7 @@ tools that answer about it. It stays usable after decide() returns.)doc")
       .def(
           "point",
           [](const PyObservation& o, const std::string& text) {
-            if (!o.obs.perception) throw Error("this observation has no perception tools");
+            requirePerception(o, "point");
             return pointsDict(o.obs.perception->point(text));
           },
           py::arg("text"), "points on the target named (RoboPoint's role)")
@@ -267,6 +304,7 @@ Python modulator returns: {"calls": [...], "text": ..., "notes": [...], "not_und
       .def(py::init<>())
       .def_property_readonly("name", [](const RuleBasedModulator& r) { return r.name(); })
       .def("decide", [](RuleBasedModulator& r, const PyObservation& o) {
+        requirePerception(o, "RuleModulator.decide");  // the rules look at the view too
         r.request(o.obs);
         const std::optional<ModulationReply> reply = r.poll();
         py::dict d;

@@ -16,8 +16,9 @@ namespace lisn::python {
 
 namespace py = pybind11;
 
-/// What a Python modulator's decide() is given: a copy of the request's Observation that
-/// stays usable after decide() returns (its perception tools are shared, not borrowed).
+/// What a Python modulator's decide() is given: a copy of the request's Observation. Its data
+/// stay readable after decide() returns; its perception tools, which read the episode's
+/// perception, answer only while decide() runs (`building` is set).
 struct PyObservation {
   Observation obs;
   ControllerParams params{};  // obs.params points here

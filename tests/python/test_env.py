@@ -99,11 +99,12 @@ def test_observations_have_their_shapes_and_values():
     people = obs["people"]
     assert people.shape[1] == 7 and people.shape[0] == len(env.people())
     np.testing.assert_array_equal(people, env.people())
-    # The depth straight ahead (image centre, camera at the robot's centre, level) is the
-    # distance to what the middle LiDAR beam hits when that is a wall: the beams span 270°
-    # centred on the heading, so beam 360 looks straight ahead.
+    # Straight ahead, the camera (at the robot's centre, level, 0.6 m up) and the LiDAR see the
+    # same thing: the beams span 270° centred on the heading, so beam 360 looks straight ahead,
+    # and the forward depth of the centre column is that range (a wall there at Follow
+    # Doctor's first start, which no person stands in front of at t = 0).
     centre_depth = float(obs["depth"][240, 320])
-    assert math.isclose(centre_depth, float(obs["scan"][360]), rel_tol=0.02) or centre_depth < obs["scan"][360]
+    assert math.isclose(centre_depth, float(obs["scan"][360]), rel_tol=0.02), (centre_depth, obs["scan"][360])
     # The arrays own their memory: a later step does not change an observation already given.
     scan0 = obs["scan"].copy()
     env.step(None)

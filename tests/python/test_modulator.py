@@ -66,8 +66,11 @@ def test_decide_is_called_at_the_slow_loop_times_and_applied_after_the_latency()
     events = [json.loads(line) for line in env.slow_loop_jsonl().splitlines()]
     assert events[0]["text"] == "slow down"
     assert events[0]["applied_at_s"] == pytest.approx(7.1)  # the first tick at or after 0 + 7.09 s
-    # The perception tools still answer after decide() returned.
-    assert isinstance(first.segment("person"), list)
+    # After decide() the data stay; the perception tools, which read the episode's, do not.
+    with pytest.raises(lisn.Error, match="only inside decide"):
+        first.segment("person")
+    with pytest.raises(lisn.Error, match="only inside decide"):
+        lisn.RuleModulator().decide(first)
 
 
 class ToolRounds(lisn.Modulator):
@@ -156,3 +159,71 @@ def test_env_modulator_instances_and_classes():
     kept.reset(seed=0)
     kept.reset()
     assert kept.modulator is instance
+
+
+class KeepsEvery(lisn.Modulator):
+    """Keeps some of its observations, and calls a tool through the env inside decide()."""
+
+    def __init__(self, env=None):
+        self.kept, self.env, self.reentry, self.calls = [], env, [], 0
+
+    def decide(self, observation):
+        self.calls += 1
+        if observation.time == 10.0:
+            self.kept.append(observation)  # one kept, the others not: the next views must still render
+        if self.env is not None:
+            for call in (lambda: self.env.step(None), lambda: self.env.reset(), lambda: self.env.time):
+                try:
+                    call()
+                except lisn.Error as e:
+                    self.reentry.append(str(e))
+        return [("segment_social_entities", {"object_names": "person"})]
+
+
+def test_kept_observations_and_reentry_are_safe():
+    mod = KeepsEvery()
+    env = lisn.Env("public_area", modulator=mod, max_time=35)
+    mod.env = env
+    env.reset(seed=0)
+    while not env.ended:
+        env.step(None)
+    assert [o.time for o in mod.kept] == [10.0]
+    assert mod.calls >= 2 and len(mod.reentry) == 3 * mod.calls  # step, reset and time refused at every request
+    assert all("the env is stepping" in m for m in mod.reentry)
+    assert mod.kept[0].instruction == env.instruction  # its data stay readable
+
+
+def test_a_failed_reset_changes_nothing():
+    env = lisn.Env("public_area", max_time=1)
+    env.reset(seed=5, options={"scenario": 2, "repeat": 1})
+    for options, error, message in [({"scenario": 99}, ValueError, "scenarios 1..9"), ({"repeat": -5}, ValueError, "0 or more"), ({"repeat": 2 ** 40}, ValueError, "at most"),
+                                    ({"repeat": "x"}, TypeError, "must be an int"), ({"scenario": True}, TypeError, "must be an int")]:
+        with pytest.raises(error, match=message):
+            env.reset(options=options)
+        assert (env.seed, env.scenario, env.repeat, env.time) == (5, 2, 1, 0.0)
+    env.reset()
+    assert (env.seed, env.scenario, env.repeat) == (5, 2, 2)
+
+
+def test_factory_errors_are_raised_as_themselves(tmp_path):
+    def broken_factory():
+        raise KeyError("no model configured")
+
+    with pytest.raises(KeyError, match="no model configured"):
+        lisn.run_bench("public_area", modulator=broken_factory, out=tmp_path / "a", repeats=1, scenario=1)
+    with pytest.raises(TypeError, match="decide"):
+        lisn.run_bench("public_area", modulator=lambda: object(), out=tmp_path / "b", repeats=1, scenario=1)
+    with pytest.raises(ValueError, match="none of the methods has a slow loop"):
+        lisn.run_bench("public_area", methods="sfm", modulator=Recorder)
+
+
+class BadNotes(lisn.Modulator):
+    def decide(self, observation):
+        return {"notes": "hello"}
+
+
+def test_notes_must_be_a_list():
+    env = lisn.Env("public_area", modulator=BadNotes)
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match="'notes' as <class 'str'>"):
+        env.step(None)

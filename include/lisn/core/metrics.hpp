@@ -47,6 +47,13 @@ struct PersonTrack {
   std::vector<Vec2> positions;  ///< one per record sample, m
 };
 
+/// A moving object's poses (a forklift on its route), one per record sample.
+struct ObjectTrack {
+  int id = 0;
+  std::string name;        ///< e.g. "Forklift_1"
+  std::vector<Pose2> poses;
+};
+
 struct CollisionEvent {
   enum class Kind : std::uint8_t { kPerson, kObstacle };
   double t = 0.0;  ///< s, the rising edge of the contact
@@ -63,6 +70,7 @@ struct EpisodeRecord {
   std::vector<Pose2> robot;              ///< map frame
   std::vector<double> linear_velocity;   ///< m/s, the robot's forward speed
   std::vector<PersonTrack> people;
+  std::vector<ObjectTrack> objects;      ///< the scene's dynamic objects (for replays; no metric reads them)
   std::vector<CollisionEvent> collisions;
 };
 

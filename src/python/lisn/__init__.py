@@ -64,7 +64,8 @@ class Modulator:
     modulator method, on arrival for vlm_nav, ...), and what it returns is applied at the
     request time plus the method's latency, as for a VLM. `observation` is a lisn.Observation:
     .instruction, .time, .robot, .params, .navigator (the fast loop's report), .view_jpeg,
-    .segment(names), .point(text), .call_tool(name, **arguments) and .previous_results.
+    .previous_results, and the tools .segment(names), .point(text) and
+    .call_tool(name, **arguments), which answer only while decide() runs.
 
     decide() returns the tool calls to make (lisn.tool_schemas() lists them), as
       - None, or a list of calls, each {"name": ..., "arguments": {...}} or (name, {...}),
@@ -161,7 +162,8 @@ def run_bench(tasks, methods=("modulator",), modulator=None, out=None, jobs=1, r
         if temporary:
             shutil.rmtree(directory, ignore_errors=True)
     if interrupted:
-        raise KeyboardInterrupt("lisn.run_bench was interrupted: the episodes that finished are in " + directory)
+        raise KeyboardInterrupt("lisn.run_bench was interrupted" + (
+            "" if temporary else ": the episodes that finished are in %s (args=['--resume'] goes on)" % directory))
     return results
 
 

@@ -46,7 +46,8 @@ struct MergeResult {
 MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const std::filesystem::path& out);
 
 /// An episode's trajectories/<episode>.jsonl: one line per recorded sample, the robot's pose
-/// and speed and each person's position, in millimetres and milliradians.
+/// and speed, each person's position, in scenes with any each moving object's pose, and on the
+/// sample at or after each collision its kind and what was hit; millimetres and milliradians.
 std::string trajectoryJsonl(const EpisodeRecord& record);
 /// An episode's trajectories/<episode>.slow_loop.jsonl: one line per modulation applied.
 std::string slowLoopJsonl(const std::vector<ModulationEvent>& events);

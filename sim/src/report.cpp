@@ -1,0 +1,218 @@
+// SPDX-License-Identifier: Apache-2.0
+// The run's report (lisn/sim/report.hpp): the data the page draws, as scripts beside it.
+#include "lisn/sim/report.hpp"
+
+#include "json_io.hpp"
+#include "lisn/sim/bench.hpp"
+#include "lisn/sim/task_loader.hpp"
+#include "lisn/sim/world.hpp"
+#include "report_assets.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace lisn::sim {
+namespace fs = std::filesystem;
+namespace {
+
+std::string readText(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Json points(const std::vector<Vec2>& ps) {
+  Json a = Json::array();
+  for (const Vec2& p : ps) a.push_back(vec(p));
+  return a;
+}
+
+// What the page draws of a task: its scene, its success test, its scenarios' starts and goals.
+Json sceneJson(const Task& task) {
+  const Scene& s = task.scene;
+  Json j;
+  j["title"] = task.title;
+  j["instruction"] = task.instruction;
+  j["bounds"] = {s.bounds_min.x(), s.bounds_min.y(), s.bounds_max.x(), s.bounds_max.y()};
+  j["floor_color"] = s.style.floor_color;
+  j["wall_color"] = s.style.wall_color;
+  j["marking_color"] = s.style.marking_color;
+  Json walls = Json::array();
+  for (const Wall& w : s.walls) walls.push_back({w.a.x(), w.a.y(), w.b.x(), w.b.y()});
+  j["walls"] = walls;
+  Json objects = Json::array();
+  for (const SceneObject& o : s.objects) objects.push_back({{"name", o.name}, {"type", o.type}, {"color", o.color}, {"polygon", points(o.polygon)}});
+  j["objects"] = objects;
+  Json dynamic = Json::array();
+  for (const DynamicObjectSpec& o : s.dynamic_objects)
+    dynamic.push_back({{"name", o.name}, {"type", o.type}, {"color", o.color}, {"footprint", points(o.footprint)}});
+  j["dynamic_objects"] = dynamic;
+  Json regions = Json::array();
+  for (const NamedRegion& r : s.regions) {
+    const auto c = s.style.category_colors.find(r.category);
+    const bool marked = std::find(s.style.marked_categories.begin(), s.style.marked_categories.end(), r.category) !=
+                        s.style.marked_categories.end();
+    const bool forbidden = std::find(task.success.forbidden.begin(), task.success.forbidden.end(), r.label) != task.success.forbidden.end() ||
+                           std::find(task.success.forbidden.begin(), task.success.forbidden.end(), r.category) != task.success.forbidden.end();
+    regions.push_back({{"label", r.label}, {"category", r.category}, {"color", c != s.style.category_colors.end() ? c->second : s.style.floor_color},
+                       {"marked", marked}, {"forbidden", forbidden}, {"polygon", points(r.polygon)}});
+  }
+  j["regions"] = regions;
+  Json signs = Json::array();
+  for (const Sign& g : s.signs) signs.push_back({{"text", g.text}, {"a", vec(g.from)}, {"b", vec(g.to)}, {"color", g.color}, {"text_color", g.text_color}});
+  j["signs"] = signs;
+  Json success;
+  if (task.success.goal) {
+    const SuccessSpec::Goal& g = *task.success.goal;
+    success["radius"] = g.radius;
+    if (g.point) success["point"] = vec(*g.point);
+    if (g.region) success["region"] = *g.region;
+    if (g.object_footprint.size() >= 3) success["object_footprint"] = points(g.object_footprint);
+  }
+  if (task.success.follow) success["follow"] = task.success.follow->subject;
+  success["timeout_s"] = task.success.timeout_s;
+  j["success"] = success;
+  Json scenarios = Json::array();
+  for (const Scenario& sc : task.scenarios) {
+    Json people = Json::object();
+    for (const PedestrianSpec& p : sc.pedestrians) people[p.name] = {{"type", p.type}, {"radius", p.radius}};
+    scenarios.push_back({{"name", sc.name}, {"goal", sc.goal ? vec(sc.goal->position) : Json(nullptr)}, {"people", people}});
+  }
+  j["scenarios"] = scenarios;
+  return j;
+}
+
+// One episode's replay data: the samples as flat arrays (the page reads them by index), the
+// slow loop's events, the views that exist.
+Json episodeData(const fs::path& dir, const std::string& base) {
+  Json e;
+  Json t = Json::array(), robot = Json::array(), v = Json::array(), collisions = Json::array();
+  std::map<std::string, Json> people, objects;
+  std::vector<std::string> people_order, object_order;
+  std::istringstream lines(readText(dir / "trajectories" / (base + ".jsonl")));
+  for (std::string line; std::getline(lines, line);) {
+    if (line.empty()) continue;
+    const Json l = parseBounded(line);
+    t.push_back(l.at("t"));
+    robot.push_back({l.at("x"), l.at("y"), l.at("yaw")});
+    v.push_back(l.at("v"));
+    collisions.push_back(l.contains("collisions") ? l.at("collisions") : Json(nullptr));
+    for (const auto& [name, xy] : l.at("people").items()) {
+      if (!people.count(name)) people_order.push_back(name);
+      people[name].push_back(xy);
+    }
+    if (l.contains("objects"))
+      for (const auto& [name, pose] : l.at("objects").items()) {
+        if (!objects.count(name)) object_order.push_back(name);
+        objects[name].push_back(pose);
+      }
+  }
+  e["t"] = t;
+  e["robot"] = robot;
+  e["v"] = v;
+  e["collisions"] = collisions;
+  e["robot_radius"] = WorldConfig{}.robot.radius;  // lisn_bench's robot
+  Json p = Json::object(), o = Json::object();
+  for (const std::string& name : people_order) p[name] = people[name];
+  for (const std::string& name : object_order) o[name] = objects[name];
+  e["people"] = p;
+  e["objects"] = o;
+  Json events = Json::array();
+  const fs::path slow = dir / "trajectories" / (base + ".slow_loop.jsonl");
+  if (fs::exists(slow)) {
+    std::istringstream ev(readText(slow));
+    for (std::string line; std::getline(ev, line);)
+      if (!line.empty()) events.push_back(parseBounded(line));
+  }
+  e["events"] = events;
+  Json views = Json::array();
+  std::error_code ec;
+  const fs::path view_dir = dir / "views" / base;
+  if (fs::is_directory(view_dir, ec)) {
+    std::vector<std::string> files;
+    for (const auto& f : fs::directory_iterator(view_dir, ec))
+      if (f.path().extension() == ".jpg") files.push_back(f.path().filename().string());
+    std::sort(files.begin(), files.end());
+    for (const std::string& f : files) {
+      double when = 0.0;
+      if (std::sscanf(f.c_str(), "t%lf.jpg", &when) == 1) views.push_back({{"t", when}, {"file", "views/" + base + "/" + f}});
+    }
+  }
+  e["views"] = views;
+  return e;
+}
+
+// `name` as part of a file name and a JS string: episode base names are task, method,
+// scenario and repeat, which a user's task file may name with anything.
+std::string scriptCall(const char* function, const Json& arg1, const Json& arg2) {
+  // "</" must not end the script early; U+2028/2029 are valid JSON but not valid JS before ES2019.
+  std::string text = std::string(function) + "(" + dumpJson(arg1) + "," + dumpJson(arg2) + ");\n";
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '<' && i + 1 < text.size() && text[i + 1] == '/') out += "<\\";
+    else out += text[i];
+  }
+  return out;
+}
+
+}  // namespace
+
+ReportSummary writeReport(const fs::path& dir) {
+  const fs::path results_file = dir / "results.json";
+  std::error_code ec;
+  if (!fs::is_regular_file(results_file, ec)) throw UsageError(dir.string() + " has no results.json: not a lisn_bench output directory");
+  const Json results = parseBounded(readText(results_file));
+  Json timing = nullptr;
+  if (fs::is_regular_file(dir / "timing.json", ec)) timing = parseBounded(readText(dir / "timing.json"));
+
+  ReportSummary summary;
+  Json scenes = Json::object();
+  for (const Json& t : results.at("config").at("tasks")) {
+    const std::string name = t.get<std::string>();
+    try {
+      const Task task = findTask(name);
+      scenes[task.name] = sceneJson(task);
+    } catch (const std::exception& e) {  // a task file since moved: its episodes have no scene to draw
+      scenes[name] = {{"error", e.what()}};
+    }
+  }
+  fs::create_directories(dir / "report" / "data", ec);
+  if (ec) throw std::runtime_error("cannot create " + (dir / "report" / "data").string() + ": " + ec.message());
+  Json episodes = Json::array();
+  for (const Json& row : results.at("episodes")) {
+    const std::string base = row.at("task").get<std::string>() + "_" + row.at("method").get<std::string>() + "_s" +
+                             std::to_string(row.at("scenario").get<int>()) + "_r" + std::to_string(row.at("repeat").get<int>());
+    Json r = row;
+    r["base"] = base;
+    const bool replay = fs::is_regular_file(dir / "trajectories" / (base + ".jsonl"), ec);
+    r["replay"] = replay;
+    if (replay) {
+      writeFileAtomically(dir / "report" / "data" / (base + ".js"), scriptCall("LISN.loadEpisode", base, episodeData(dir, base)));
+      ++summary.replays;
+    }
+    episodes.push_back(r);
+    ++summary.episodes;
+  }
+  Json index;
+  index["config"] = results.at("config");
+  index["interrupted"] = results.value("interrupted", false);
+  index["run_episodes"] = results.value("run_episodes", episodes.size());
+  index["summary"] = results.at("summary");
+  index["timing"] = timing;
+  index["scenes"] = scenes;
+  index["episodes"] = episodes;
+  writeFileAtomically(dir / "report" / "data" / "index.js", scriptCall("LISN.loadIndex", results.value("version", ""), index));
+  writeFileAtomically(dir / "report" / "lisn-report.js", kReportJs);
+  writeFileAtomically(dir / "report" / "lisn-report.css", kReportCss);
+  writeFileAtomically(dir / "report.html", kReportHtml);
+  return summary;
+}
+
+}  // namespace lisn::sim
