@@ -17,6 +17,7 @@ packages=(
   slurm-wlm munge      # a one-node Slurm for the scheduler test (tests/slurm_test.sh)
   pybind11-dev python3-dev  # the lisn Python package (src/python)
   python3-numpy python3-pytest  # its arrays, and its tests (tests/python)
+  chromium             # the report's browser test (tests/report_test.sh), headless
 )
 
 missing=()

@@ -2,8 +2,9 @@
 // The LISN run report (docs/report.md): tables, the episode list, and per episode a replay on
 // a canvas with the slow loop's timeline and small plots. Plain JavaScript, no library, no
 // network: the data are scripts beside the page (report/data/), each episode's loaded when it
-// is opened. With "#episode=<name>&t=<seconds>&test" in the URL the page opens that episode at
-// that time and writes what it drew into <pre id="lisn-test"> (tests/report_test.sh).
+// is opened. "#episode=<name>&t=<seconds>" in the URL opens that episode at that time ("&focus"
+// scrolls to it); with "&test" the page also writes what it drew into <pre id="lisn-test">
+// (tests/report_test.sh).
 "use strict";
 window.LISN = (function () {
   const S = { index: null, episodes: {}, waiting: {}, base: null, t: 0, playing: false, errors: [], drawn: null };
@@ -130,6 +131,10 @@ window.LISN = (function () {
       S.row = row;
       S.data = data;
       S.scene = S.index.scenes[row.task];
+      // The map canvas takes the scene's shape: at most 900 × 700 px.
+      const b = S.scene.bounds, k = Math.min(900 / (b[2] - b[0]), 700 / (b[3] - b[1]));
+      $("map").width = Math.round((b[2] - b[0]) * k) + 32;
+      $("map").height = Math.round((b[3] - b[1]) * k) + 32;
       const n = data.t.length;
       $("slider").max = n ? data.t[n - 1] : 0;
       $("replay-info").innerHTML = esc(S.scene.instruction || "") + " — " + (row.success ? "<span class=ok>success</span>" : "<span class=bad>failure</span>: " + esc(row.failure || row.end_reason)) +
@@ -383,7 +388,8 @@ window.LISN = (function () {
     });
     const hash = new URLSearchParams(location.hash.slice(1));
     const base = hash.get("episode") || (S.index.episodes.find((e) => e.replay) || {}).base;
-    if (base) openEpisode(base, Number(hash.get("t") || 0), hash.has("test") ? testReport : null);
+    const then = () => { if (hash.has("focus")) $("replay").scrollIntoView(); if (hash.has("test")) testReport(); };
+    if (base) openEpisode(base, Number(hash.get("t") || 0), then);
     else if (hash.has("test")) testReport();
   }
   // What the page drew, for tests/report_test.sh to read.
@@ -394,7 +400,7 @@ window.LISN = (function () {
       return { task: tr.dataset.task, method: tr.dataset.method, cells };
     });
     const out = $("lisn-test");
-    out.textContent = JSON.stringify({ drawn: S.drawn, table2, episodes: document.querySelectorAll("#episode-list tr[data-i]").length,
+    out.textContent = JSON.stringify({ ms: Math.round(performance.now()), drawn: S.drawn, table2, episodes: document.querySelectorAll("#episode-list tr[data-i]").length,
                                        events: document.querySelectorAll("#events .event").length, errors: S.errors });
     out.hidden = false;
     document.title = "LISN test ready";
