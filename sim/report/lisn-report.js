@@ -3,7 +3,7 @@
 // a canvas with the slow loop's timeline and small plots. Plain JavaScript, no library, no
 // network: the data are scripts beside the page (report/data/), each episode's loaded when it
 // is opened. "#episode=<name>&t=<seconds>" in the URL opens that episode at that time ("&focus"
-// scrolls to it); with "&test" the page also writes what it drew into <pre id="lisn-test">
+// shows the replay alone); with "&test" the page also writes what it drew into <pre id="lisn-test">
 // (tests/report_test.sh).
 "use strict";
 window.LISN = (function () {
@@ -388,7 +388,8 @@ window.LISN = (function () {
     });
     const hash = new URLSearchParams(location.hash.slice(1));
     const base = hash.get("episode") || (S.index.episodes.find((e) => e.replay) || {}).base;
-    const then = () => { if (hash.has("focus")) $("replay").scrollIntoView(); if (hash.has("test")) testReport(); };
+    if (hash.has("focus")) { $("tables").hidden = true; $("episodes-section").hidden = true; }  // the replay alone
+    const then = () => { if (hash.has("test")) testReport(); };
     if (base) openEpisode(base, Number(hash.get("t") || 0), then);
     else if (hash.has("test")) testReport();
   }
