@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: Apache-2.0
 # The report in a real browser: Debian's chromium, headless, opens report.html from file://
-# (no server), at an episode and a time. The page writes what it drew into <pre id="lisn-test">;
-# this checks that the robot is drawn where the trajectory file has it at that time, that
+# (no server), at an episode; the page moves its time slider to t (an input event, as a hand
+# does) and writes what it drew into <pre id="lisn-test">. This checks that the robot is drawn
+# where the trajectory file has it at that time, that
 # Table II shows results.json's numbers, that every episode is listed and every slow-loop reply
 # shown, and that the page reported no error. Exit 77 (skipped) without chromium.
 #   tests/report_test.sh build/dev/tools/lisn_bench [python3]

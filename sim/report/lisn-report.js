@@ -389,8 +389,15 @@ window.LISN = (function () {
     const hash = new URLSearchParams(location.hash.slice(1));
     const base = hash.get("episode") || (S.index.episodes.find((e) => e.replay) || {}).base;
     if (hash.has("focus")) { $("tables").hidden = true; $("episodes-section").hidden = true; }  // the replay alone
-    const then = () => { if (hash.has("test")) testReport(); };
-    if (base) openEpisode(base, Number(hash.get("t") || 0), then);
+    // A test moves the slider itself, as a user would, and reports what was drawn.
+    const t = Number(hash.get("t") || 0), test = hash.has("test");
+    const then = () => {
+      if (!test) return;
+      $("slider").value = t;
+      $("slider").dispatchEvent(new Event("input"));
+      testReport();
+    };
+    if (base) openEpisode(base, test ? 0 : t, then);
     else if (hash.has("test")) testReport();
   }
   // What the page drew, for tests/report_test.sh to read.
