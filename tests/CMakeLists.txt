@@ -74,6 +74,9 @@ set_tests_properties(golden_results PROPERTIES TIMEOUT 900)
 # The report in a real browser (headless chromium from file://); exit 77 (skipped) without one.
 add_test(NAME report_in_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report_test.sh $<TARGET_FILE:lisn_bench>)
 set_tests_properties(report_in_browser PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# lisn_render --video through ffmpeg; exit 77 (skipped) without it.
+add_test(NAME render_video COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/video_test.sh $<TARGET_FILE:lisn_bench> $<TARGET_FILE:lisn_render>)
+set_tests_properties(render_video PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 # lisn_bench under a real one-node Slurm (job array, SIGTERM, requeue with --resume, merge);
 # exit 77 (skipped) where munged, slurmctld or slurmd cannot run, e.g. not as root.
 add_test(NAME slurm_job_array COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:lisn_bench>)

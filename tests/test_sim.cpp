@@ -5,6 +5,8 @@
 #include "lisn/core/random.hpp"
 #include "lisn/modulation/rules.hpp"
 #include "lisn/sim/episode.hpp"
+#include "lisn/sim/plots.hpp"
+#include "lisn/sim/results.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
 #include "scenes.hpp"
@@ -423,4 +425,48 @@ TEST_CASE("a LiDAR scan's beams equal single ray casts bit for bit, in both scen
   CHECK(hits > beams / 2);
   CHECK(moving_hits > 600);  // about a thousand beams see a person first
   CHECK(mismatches == 0);
+}
+
+TEST_CASE("an episode's trajectory records moving objects and collisions; its plot draws them", "[sim][plots]") {
+  // Forklift in Hurry's pallet jack moves: every sample has its pose, and the plot draws its
+  // path and ends with its footprint, under a title band, with a legend of what is drawn.
+  const auto task = lisn::sim::findTask("forklift_hurry");
+  lisn::sim::EpisodeConfig cfg;
+  cfg.max_time_s = 3.0;
+  const auto r = lisn::sim::runEpisode(task, 0, 0, 0, nullptr, cfg);
+  REQUIRE(r.record.objects.size() == task.scene.dynamic_objects.size());
+  REQUIRE_FALSE(r.record.objects.empty());
+  CHECK(r.record.objects[0].name == task.scene.dynamic_objects[0].name);
+  CHECK(r.record.objects[0].poses.size() == r.record.t.size());
+  const std::string jsonl = lisn::sim::trajectoryJsonl(r.record);
+  CHECK(jsonl.find("\"objects\":{\"" + task.scene.dynamic_objects[0].name + "\":[") != std::string::npos);
+  const std::string svg = lisn::sim::episodeSvg(task, r);
+  CHECK(svg.find(task.scene.dynamic_objects[0].name + " (moving)") != std::string::npos);
+  CHECK(svg.find("success test") != std::string::npos);
+  CHECK(svg.find(">5 m</text>") != std::string::npos);
+  CHECK(svg.find("<text x='6' y='18'") != std::string::npos);  // the title, above the map's top (y 26)
+  // The overview's legend names only the methods that ran.
+  const std::vector<lisn::sim::PlottedRun> runs{{"modulator", lisn::sim::plottedPath(r.record)}};
+  const std::string overview = lisn::sim::overviewSvg(task, runs);
+  CHECK(overview.find(">modulator</text>") != std::string::npos);
+  CHECK(overview.find(">vlm_nav</text>") == std::string::npos);
+  CHECK(overview.find("(1 episode)") != std::string::npos);
+}
+
+TEST_CASE("a collision is written on the trajectory sample at or after it", "[sim]") {
+  lisn::EpisodeRecord rec;
+  rec.t = {0.0, 0.1, 0.2};
+  rec.robot.resize(3);
+  rec.linear_velocity.resize(3);
+  rec.collisions = {{.t = 0.15, .kind = lisn::CollisionEvent::Kind::kPerson, .other_id = 3, .other_name = "Visitor_1"},
+                    {.t = 0.9, .kind = lisn::CollisionEvent::Kind::kObstacle, .other_id = -1, .other_name = "wall"}};
+  const std::string jsonl = lisn::sim::trajectoryJsonl(rec);
+  std::vector<std::string> lines;
+  for (std::size_t at = 0, next; (next = jsonl.find('\n', at)) != std::string::npos; at = next + 1) lines.push_back(jsonl.substr(at, next - at));
+  REQUIRE(lines.size() == 3);
+  CHECK(lines[0].find("collisions") == std::string::npos);
+  CHECK(lines[1].find("collisions") == std::string::npos);
+  // 0.15 s lands on the 0.2 s sample; 0.9 s, after the last, on the last.
+  CHECK(lines[2].find(R"("collisions":[{"t":0.15,"kind":"person","other":"Visitor_1"},{"t":0.9,"kind":"obstacle","other":"wall"}])") !=
+        std::string::npos);
 }

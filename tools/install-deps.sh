@@ -18,6 +18,7 @@ packages=(
   pybind11-dev python3-dev  # the lisn Python package (src/python)
   python3-numpy python3-pytest  # its arrays, and its tests (tests/python)
   chromium             # the report's browser test (tests/report_test.sh), headless
+  ffmpeg               # lisn_render --video (tests/video_test.sh)
 )
 
 missing=()

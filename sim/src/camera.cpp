@@ -527,6 +527,31 @@ Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const
     for (const Vec2& v : poly) px.push_back(toPx(v));
     return px;
   };
+  // Region labels first, so that objects and people are drawn over them (a label must not hide
+  // the pallet jack); each kept inside the image and moved down a line while it would overlap
+  // one already drawn ("Reception" over "Lobby").
+  const Font& font = Font::standard();
+  if (o.labels) {
+    std::vector<std::array<double, 4>> drawn;  // x0, y0, x1, y1
+    for (const NamedRegion& r : s.regions) {
+      Vec2 c = Vec2::Zero();
+      for (const Vec2& v : r.polygon) c += v;
+      c /= static_cast<double>(std::max<std::size_t>(1, r.polygon.size()));
+      const Vec2 px = toPx(c);
+      const double w = font.textWidth(r.label, 12.0);
+      const double x = std::clamp(px.x() - w / 2, 2.0, std::max(2.0, W - w - 2.0));
+      double y = std::clamp(px.y() - 7, 2.0, std::max(2.0, H - 16.0));
+      for (int tries = 0; tries < 4; ++tries) {
+        const bool clash = std::any_of(drawn.begin(), drawn.end(), [&](const auto& b) {
+          return x < b[2] && x + w > b[0] && y < b[3] && y + 14 > b[1];
+        });
+        if (!clash) break;
+        y = std::min(y + 14, std::max(2.0, H - 16.0));
+      }
+      drawn.push_back({x, y, x + w, y + 14});
+      font.draw(img, x, y, r.label, 12.0, Rgb{70, 70, 80});
+    }
+  }
   for (const SceneObject& obj : s.objects) fillPolygon(img, polyPx(obj.polygon), parseColor(obj.color));
   for (const DynamicObjectState& d : world.dynamicObjects()) {
     std::vector<Vec2> poly;
@@ -537,16 +562,6 @@ Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const
     const Vec2 a = toPx(w.a), b = toPx(w.b);
     drawLine(img, a.x(), a.y(), b.x(), b.y(), std::max(2.0, w.thickness * ppm), Rgb{60, 60, 66});
   }
-  const Font& font = Font::standard();
-  if (o.labels)
-    for (const NamedRegion& r : s.regions) {
-      Vec2 c = Vec2::Zero();
-      for (const Vec2& v : r.polygon) c += v;
-      c /= static_cast<double>(r.polygon.size());
-      const Vec2 px = toPx(c);
-      const double w = font.textWidth(r.label, 12.0);
-      font.draw(img, px.x() - w / 2, px.y() - 7, r.label, 12.0, Rgb{70, 70, 80});
-    }
   for (std::size_t i = 1; i < o.path.size(); ++i) {
     const Vec2 a = toPx(o.path[i - 1]), b = toPx(o.path[i]);
     drawLine(img, a.x(), a.y(), b.x(), b.y(), 2.0, Rgb{30, 90, 220});

@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
 /// \file
-/// The SVG plots lisn_bench writes: an episode's (regions, objects, walls, the people's paths
-/// with the follow subject in magenta, the robot's path from blue to red, collisions) and a
-/// task's overview (every episode's robot path, one colour per method).
+/// The SVG plots lisn_bench writes (docs/benchmark.md): an episode's (the scene in its own
+/// colours with its labels, the success test, the start and the scenario's goal, the people's
+/// paths with the follow subject in magenta, moving objects, the robot's path, collisions, a
+/// legend and a scale) and a task's overview (every episode's robot path, one colour per
+/// method, a legend of the methods that ran).
 
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/scene.hpp"
