@@ -527,9 +527,14 @@ Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const
     for (const Vec2& v : poly) px.push_back(toPx(v));
     return px;
   };
-  // Region labels first, so that objects and people are drawn over them (a label must not hide
-  // the pallet jack); each kept inside the image and moved down a line while it would overlap
-  // one already drawn ("Reception" over "Lobby").
+  for (const SceneObject& obj : s.objects) fillPolygon(img, polyPx(obj.polygon), parseColor(obj.color));
+  for (const Wall& w : s.walls) {
+    const Vec2 a = toPx(w.a), b = toPx(w.b);
+    drawLine(img, a.x(), a.y(), b.x(), b.y(), std::max(2.0, w.thickness * ppm), Rgb{60, 60, 66});
+  }
+  // Region labels over the static scene and under what moves (a label must not hide the pallet
+  // jack, nor a person); each kept inside the image and moved down a line while it would
+  // overlap one already drawn ("Reception" over "Lobby").
   const Font& font = Font::standard();
   if (o.labels) {
     std::vector<std::array<double, 4>> drawn;  // x0, y0, x1, y1
@@ -552,15 +557,10 @@ Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const
       font.draw(img, x, y, r.label, 12.0, Rgb{70, 70, 80});
     }
   }
-  for (const SceneObject& obj : s.objects) fillPolygon(img, polyPx(obj.polygon), parseColor(obj.color));
   for (const DynamicObjectState& d : world.dynamicObjects()) {
     std::vector<Vec2> poly;
     for (const Vec2& v : d.spec->footprint) poly.push_back(d.pose.toWorld(v));
     fillPolygon(img, polyPx(poly), parseColor(d.spec->color));
-  }
-  for (const Wall& w : s.walls) {
-    const Vec2 a = toPx(w.a), b = toPx(w.b);
-    drawLine(img, a.x(), a.y(), b.x(), b.y(), std::max(2.0, w.thickness * ppm), Rgb{60, 60, 66});
   }
   for (std::size_t i = 1; i < o.path.size(); ++i) {
     const Vec2 a = toPx(o.path[i - 1]), b = toPx(o.path[i]);
