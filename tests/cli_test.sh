@@ -55,12 +55,13 @@ done
 check "overview plot written" bash -c "grep -q 'vlm_social_nav' '$tmp/j1/plots/reception_desk_overview.svg'"
 check "results.json parses" "$bench" merge "$tmp/j1" --out "$tmp/reparsed"
 
-# A task file whose name holds a comma and a '<': summary.csv quotes it, the SVG escapes it.
+# A task file whose name holds a comma and a '<': summary.csv quotes it; its title's '<' and
+# '&' are escaped in the SVG's title.
 mkdir -p "$tmp/odd"
-sed -e 's/"title": "[^"]*"/"title": "Odd"/' "$(dirname "$0")/../tasks/reception_desk.json" | sed -e 's#"scenes/#"'"$(cd "$(dirname "$0")/../tasks" && pwd)"'/scenes/#' > "$tmp/odd/a,b<c.json"
+sed -e 's/"title": "[^"]*"/"title": "Odd <x> \& y"/' "$(dirname "$0")/../tasks/reception_desk.json" | sed -e 's#"scenes/#"'"$(cd "$(dirname "$0")/../tasks" && pwd)"'/scenes/#' > "$tmp/odd/a,b<c.json"
 "$bench" --task "$tmp/odd/a,b<c.json" --scenario 1 --repeats 1 --max-time 3 --jobs 1 --out "$tmp/oddout" >/dev/null 2>&1
 check "summary.csv quotes a name with a comma" grep -q '^"a,b<c",modulator,1,' "$tmp/oddout/summary.csv"
-check "the SVG escapes a name with a <" grep -q 'a,b&lt;c scenario 1' "$tmp/oddout/plots/a,b<c_modulator_s1_r0.svg"
+check "the SVG escapes a title with a < and a &" grep -q 'Odd &lt;x&gt; &amp; y, scenario 1' "$tmp/oddout/plots/a,b<c_modulator_s1_r0.svg"
 
 # An instruction whose target the scene does not name: never silent (issue 17). A warning
 # under the table, "understood": false with the reason in results.json, a count in summary.csv.

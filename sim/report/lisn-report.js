@@ -199,9 +199,11 @@ window.LISN = (function () {
     for (const o of sc.objects) { poly(ctx, v, o.polygon); ctx.fillStyle = o.color; ctx.fill(); ctx.strokeStyle = "#333"; ctx.lineWidth = 1; ctx.stroke(); }
     ctx.strokeStyle = "#2b2b2b"; ctx.lineWidth = Math.max(2, 0.15 * v.k);
     for (const w of sc.walls) { ctx.beginPath(); ctx.moveTo(v.X(w[0]), v.Y(w[1])); ctx.lineTo(v.X(w[2]), v.Y(w[3])); ctx.stroke(); }
-    for (const g of sc.signs) {
+    for (const g of sc.signs) {  // a sign: its panel on the wall, its text beside it
       ctx.strokeStyle = g.color; ctx.lineWidth = Math.max(3, 0.2 * v.k);
       ctx.beginPath(); ctx.moveTo(v.X(g.a[0]), v.Y(g.a[1])); ctx.lineTo(v.X(g.b[0]), v.Y(g.b[1])); ctx.stroke();
+      ctx.font = "italic 9px DejaVu Sans, sans-serif"; ctx.textAlign = "center"; ctx.fillStyle = g.color;
+      ctx.fillText(g.text, v.X((g.a[0] + g.b[0]) / 2), v.Y((g.a[1] + g.b[1]) / 2) - 6);
     }
     // Region labels: skipped where they would overlap one already drawn.
     ctx.font = "11px DejaVu Sans, sans-serif"; ctx.textAlign = "center"; ctx.textBaseline = "middle";
