@@ -145,6 +145,23 @@ void cross(std::ostream& o, double x, double y, const char* colour) {
     << "' stroke='" << colour << "' stroke-width='2.5'/>\n";
 }
 
+constexpr const char* kSuccessSwatch = "<circle cx='8' cy='0' r='6' fill='none' stroke='#2f9e44' stroke-width='2' stroke-dasharray='4 2'/>";
+
+// The whole SVG: the title band, the map's `body`, the legend band with `items` and the scale.
+std::string framedSvg(const SvgMap& map, const std::string& title, const std::string& body, const std::vector<LegendItem>& items) {
+  std::ostringstream legend_band;
+  legend_band.precision(5);
+  const double bottom = legend(legend_band, map, items);
+  map.scale(legend_band, map.top + map.H + 18);
+  std::ostringstream o;
+  o.precision(5);
+  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << map.W << "' height='" << bottom << "' viewBox='0 0 " << map.W << " " << bottom << "'>\n";
+  o << "<rect width='100%' height='100%' fill='#fafafa'/>\n";
+  o << "<text x='6' y='18' font-family='DejaVu Sans, sans-serif' font-size='13'>" << xmlText(title) << "</text>\n";
+  o << body << legend_band.str() << "</svg>\n";
+  return o.str();
+}
+
 constexpr const char* kRobotColour = "#1c3d8f";    // the robot's path: dark blue, far from the subject's magenta
 constexpr const char* kSubjectColour = "#d6336c";
 
@@ -206,23 +223,15 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
   if (has_subject) items.push_back({pathSwatch(kSubjectColour, 2, "5 3"), "follow subject"});
   if (has_others) items.push_back({pathSwatch("#7d8a99", 1), "other people"});
   for (const DynamicObjectSpec& d : s.dynamic_objects) items.push_back({pathSwatch(d.color, 2, "2 3"), d.name + " (moving)"});
-  if (task.success.goal) items.push_back({"<circle cx='8' cy='0' r='6' fill='none' stroke='#2f9e44' stroke-width='2' stroke-dasharray='4 2'/>", "success test"});
+  if (task.success.goal) items.push_back({kSuccessSwatch, "success test"});
   if (scenario.goal) items.push_back({"<path d='M3,-5 L13,5 M13,-5 L3,5' stroke='#2f9e44' stroke-width='2.5'/>", "scenario goal"});
   if (!task.success.forbidden.empty()) items.push_back({pathSwatch("#c92a2a", 2), "forbidden region"});
   if (!r.record.collisions.empty()) items.push_back({"<path d='M3,-5 L13,5 M13,-5 L3,5' stroke='#e03131' stroke-width='2.5'/>", "collision"});
-  std::ostringstream legend_band;
-  legend_band.precision(5);
-  const double bottom = legend(legend_band, map, items);
-  map.scale(legend_band, map.top + map.H + 18);
-  std::ostringstream o;
-  o.precision(5);
-  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << map.W << "' height='" << bottom << "' viewBox='0 0 " << map.W << " " << bottom << "'>\n";
-  o << "<rect width='100%' height='100%' fill='#fafafa'/>\n";
-  o << "<text x='6' y='18' font-family='DejaVu Sans, sans-serif' font-size='13'>" << xmlText(task.title.empty() ? task.name : task.title) << ", scenario "
-    << r.scenario << ", repeat " << r.repeat << ": " << (r.metrics.success ? "success" : "failure") << ", " << r.metrics.collisions
-    << " collisions, " << r.end_reason << " at " << std::lround(r.sim_time_s) << " s</text>\n";
-  o << body.str() << legend_band.str() << "</svg>\n";
-  return o.str();
+  const std::string title = (task.title.empty() ? task.name : task.title) + ", scenario " + std::to_string(r.scenario) + ", repeat " +
+                            std::to_string(r.repeat) + ": " + (r.metrics.success ? "success" : "failure") + ", " +
+                            std::to_string(r.metrics.collisions) + " collisions, " + r.end_reason + " at " +
+                            std::to_string(std::lround(r.sim_time_s)) + " s";
+  return framedSvg(map, title, body.str(), items);
 }
 
 // One overview SVG per task: every episode's robot path, one colour per method.
@@ -264,20 +273,11 @@ std::string overviewSvg(const Task& task, std::span<const PlottedRun> runs) {
   map.labels(body);
   std::vector<LegendItem> items;
   for (const std::string& m : methods) items.push_back({pathSwatch(colourOf(m), 2), m});
-  if (task.success.goal) items.push_back({"<circle cx='8' cy='0' r='6' fill='none' stroke='#2f9e44' stroke-width='2' stroke-dasharray='4 2'/>", "success test"});
+  if (task.success.goal) items.push_back({kSuccessSwatch, "success test"});
   for (const DynamicObjectSpec& d : task.scene.dynamic_objects) items.push_back({pathSwatch(d.color, 2, "2 3"), d.name + "'s route"});
-  std::ostringstream legend_band;
-  legend_band.precision(5);
-  const double bottom = legend(legend_band, map, items);
-  map.scale(legend_band, map.top + map.H + 18);
-  std::ostringstream o;
-  o.precision(5);
-  o << "<svg xmlns='http://www.w3.org/2000/svg' width='" << map.W << "' height='" << bottom << "' viewBox='0 0 " << map.W << " " << bottom << "'>\n";
-  o << "<rect width='100%' height='100%' fill='#fafafa'/>\n";
-  o << "<text x='6' y='18' font-family='DejaVu Sans, sans-serif' font-size='13'>" << xmlText(task.title.empty() ? task.name : task.title)
-    << ": every episode's path, by method (" << runs.size() << (runs.size() == 1 ? " episode" : " episodes") << ")</text>\n";
-  o << body.str() << legend_band.str() << "</svg>\n";
-  return o.str();
+  const std::string title = (task.title.empty() ? task.name : task.title) + ": every episode's path, by method (" +
+                            std::to_string(runs.size()) + (runs.size() == 1 ? " episode)" : " episodes)");
+  return framedSvg(map, title, body.str(), items);
 }
 
 }  // namespace lisn::sim
