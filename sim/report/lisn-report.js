@@ -163,12 +163,9 @@ window.LISN = (function () {
     plots();
     timeline();
   }
-  function subjectName() {
-    const f = S.scene.success && S.scene.success.follow;
-    if (!f) return null;
+  function subjectName() {  // the follow subject, as the metrics match it (report.cpp says which)
     const people = S.scene.scenarios[S.row.scenario - 1].people;
-    for (const name of Object.keys(S.data.people)) if (name === f || (people[name] && people[name].type === f)) return name;
-    return null;
+    return Object.keys(S.data.people).find((name) => people[name] && people[name].subject) || null;
   }
   function view(canvas) {  // map → canvas, y up, the scene's bounds fitted with a margin
     const b = S.scene.bounds, m = 16;
@@ -222,7 +219,7 @@ window.LISN = (function () {
     ctx.strokeStyle = "#2f9e44"; ctx.lineWidth = 2.5; ctx.setLineDash([5, 3]);
     if (su.point) { ctx.beginPath(); ctx.arc(v.X(su.point[0]), v.Y(su.point[1]), su.radius * v.k, 0, 2 * Math.PI); ctx.stroke(); }
     if (su.object_footprint) { poly(ctx, v, su.object_footprint); ctx.stroke(); }
-    if (su.region) for (const r of sc.regions) if (r.label === su.region || r.category === su.region) { poly(ctx, v, r.polygon); ctx.stroke(); }
+    for (const r of sc.regions) if (r.goal) { poly(ctx, v, r.polygon); ctx.stroke(); }
     ctx.setLineDash([]);
     const goal = sc.scenarios[S.row.scenario - 1].goal;
     if (goal) cross(ctx, v.X(goal[0]), v.Y(goal[1]), 6, "#2f9e44");

@@ -539,10 +539,7 @@ Image Renderer::renderTopDown(const World& world, const TopDownOptions& o) const
   if (o.labels) {
     std::vector<std::array<double, 4>> drawn;  // x0, y0, x1, y1
     for (const NamedRegion& r : s.regions) {
-      Vec2 c = Vec2::Zero();
-      for (const Vec2& v : r.polygon) c += v;
-      c /= static_cast<double>(std::max<std::size_t>(1, r.polygon.size()));
-      const Vec2 px = toPx(c);
+      const Vec2 px = toPx(vertexMean(r.polygon));
       const double w = font.textWidth(r.label, 12.0);
       const double x = std::clamp(px.x() - w / 2, 2.0, std::max(2.0, W - w - 2.0));
       double y = std::clamp(px.y() - 7, 2.0, std::max(2.0, H - 16.0));

@@ -46,8 +46,7 @@ struct SvgMap {
     o << "<rect x='0' y='" << top << "' width='" << W << "' height='" << H << "' fill='" << s.style.floor_color << "'/>\n";
     for (const NamedRegion& reg : s.regions) {
       const auto c = s.style.category_colors.find(reg.category);
-      const bool forbidden = std::find(task.success.forbidden.begin(), task.success.forbidden.end(), reg.label) != task.success.forbidden.end() ||
-                             std::find(task.success.forbidden.begin(), task.success.forbidden.end(), reg.category) != task.success.forbidden.end();
+      const bool forbidden = isForbidden(task.success, reg);
       o << "<polygon fill='" << (c != s.style.category_colors.end() ? c->second : s.style.floor_color) << "' stroke='"
         << (forbidden ? "#c92a2a" : "#999") << "' stroke-width='" << (forbidden ? 2 : 0.5) << "' points='";
       points(o, reg.polygon);
@@ -69,9 +68,7 @@ struct SvgMap {
   void labels(std::ostream& o) const {
     std::vector<std::array<double, 3>> boxes;  // centre x, y, width
     for (const NamedRegion& reg : s.regions) {
-      Vec2 c = Vec2::Zero();
-      for (const Vec2& v : reg.polygon) c += v;
-      c /= static_cast<double>(std::max<std::size_t>(1, reg.polygon.size()));
+      const Vec2 c = vertexMean(reg.polygon);
       const double w = 6.2 * static_cast<double>(reg.label.size()) + 4;
       double x = std::clamp(X(c.x()), w / 2, W - w / 2), y = Y(c.y());
       for (int tries = 0; tries < 4; ++tries) {
@@ -104,13 +101,12 @@ struct SvgMap {
       points(o, g.object_footprint);
       o << "'/>\n";
     }
-    if (g.region)
-      for (const NamedRegion& reg : s.regions)
-        if (reg.label == *g.region || reg.category == *g.region) {
-          o << "<polygon " << style << " points='";
-          points(o, reg.polygon);
-          o << "'/>\n";
-        }
+    for (const NamedRegion& reg : s.regions)
+      if (isGoalRegion(task.success, reg)) {
+        o << "<polygon " << style << " points='";
+        points(o, reg.polygon);
+        o << "'/>\n";
+      }
   }
 };
 
@@ -181,10 +177,9 @@ std::string episodeSvg(const Task& task, const EpisodeResult& r) {
   map.success(body, task);
   const Scenario& scenario = task.scenarios.at(static_cast<std::size_t>(r.scenario - 1));
   if (scenario.goal) cross(body, X(scenario.goal->position.x()), Y(scenario.goal->position.y()), "#2f9e44");
-  const std::string subject = task.success.follow ? task.success.follow->subject : "";
   bool has_subject = false, has_others = false;
   for (const PersonTrack& p : r.record.people) {
-    const bool is_subject = !subject.empty() && (p.name == subject || p.type == subject);
+    const bool is_subject = isFollowSubject(task.success, p.name, p.type);
     (is_subject ? has_subject : has_others) = true;
     body << "<polyline fill='none' stroke='" << (is_subject ? kSubjectColour : "#7d8a99") << "' stroke-width='" << (is_subject ? 2 : 1)
          << "'" << (is_subject ? " stroke-dasharray='5 3'" : "") << " stroke-opacity='0.85' points='";

@@ -12,7 +12,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <map>
 #include <sstream>
 
 namespace lisn::sim {
@@ -58,10 +57,9 @@ Json sceneJson(const Task& task) {
     const auto c = s.style.category_colors.find(r.category);
     const bool marked = std::find(s.style.marked_categories.begin(), s.style.marked_categories.end(), r.category) !=
                         s.style.marked_categories.end();
-    const bool forbidden = std::find(task.success.forbidden.begin(), task.success.forbidden.end(), r.label) != task.success.forbidden.end() ||
-                           std::find(task.success.forbidden.begin(), task.success.forbidden.end(), r.category) != task.success.forbidden.end();
     regions.push_back({{"label", r.label}, {"category", r.category}, {"color", c != s.style.category_colors.end() ? c->second : s.style.floor_color},
-                       {"marked", marked}, {"forbidden", forbidden}, {"polygon", points(r.polygon)}});
+                       {"marked", marked}, {"forbidden", isForbidden(task.success, r)}, {"goal", isGoalRegion(task.success, r)},
+                       {"polygon", points(r.polygon)}});
   }
   j["regions"] = regions;
   Json signs = Json::array();
@@ -81,7 +79,8 @@ Json sceneJson(const Task& task) {
   Json scenarios = Json::array();
   for (const Scenario& sc : task.scenarios) {
     Json people = Json::object();
-    for (const PedestrianSpec& p : sc.pedestrians) people[p.name] = {{"type", p.type}, {"radius", p.radius}};
+    for (const PedestrianSpec& p : sc.pedestrians)
+      people[p.name] = {{"type", p.type}, {"radius", p.radius}, {"subject", isFollowSubject(task.success, p.name, p.type)}};
     scenarios.push_back({{"name", sc.name}, {"goal", sc.goal ? vec(sc.goal->position) : Json(nullptr)}, {"people", people}});
   }
   j["scenarios"] = scenarios;
@@ -92,9 +91,9 @@ Json sceneJson(const Task& task) {
 // slow loop's events, the views that exist.
 Json episodeData(const fs::path& dir, const std::string& base) {
   Json e;
+  // Columns by name, in the order the file first names them (Json objects keep it).
   Json t = Json::array(), robot = Json::array(), v = Json::array(), collisions = Json::array();
-  std::map<std::string, Json> people, objects;
-  std::vector<std::string> people_order, object_order;
+  Json people = Json::object(), objects = Json::object();
   std::istringstream lines(readText(dir / "trajectories" / (base + ".jsonl")));
   for (std::string line; std::getline(lines, line);) {
     if (line.empty()) continue;
@@ -103,26 +102,17 @@ Json episodeData(const fs::path& dir, const std::string& base) {
     robot.push_back({l.at("x"), l.at("y"), l.at("yaw")});
     v.push_back(l.at("v"));
     collisions.push_back(l.contains("collisions") ? l.at("collisions") : Json(nullptr));
-    for (const auto& [name, xy] : l.at("people").items()) {
-      if (!people.count(name)) people_order.push_back(name);
-      people[name].push_back(xy);
-    }
+    for (const auto& [name, xy] : l.at("people").items()) people[name].push_back(xy);
     if (l.contains("objects"))
-      for (const auto& [name, pose] : l.at("objects").items()) {
-        if (!objects.count(name)) object_order.push_back(name);
-        objects[name].push_back(pose);
-      }
+      for (const auto& [name, pose] : l.at("objects").items()) objects[name].push_back(pose);
   }
   e["t"] = t;
   e["robot"] = robot;
   e["v"] = v;
   e["collisions"] = collisions;
   e["robot_radius"] = WorldConfig{}.robot.radius;  // lisn_bench's robot
-  Json p = Json::object(), o = Json::object();
-  for (const std::string& name : people_order) p[name] = people[name];
-  for (const std::string& name : object_order) o[name] = objects[name];
-  e["people"] = p;
-  e["objects"] = o;
+  e["people"] = people;
+  e["objects"] = objects;
   Json events = Json::array();
   const fs::path slow = dir / "trajectories" / (base + ".slow_loop.jsonl");
   if (fs::exists(slow)) {
@@ -148,10 +138,9 @@ Json episodeData(const fs::path& dir, const std::string& base) {
   return e;
 }
 
-// `name` as part of a file name and a JS string: episode base names are task, method,
-// scenario and repeat, which a user's task file may name with anything.
+// A call of `function` on two JSON values, as a script's text. JSON is JavaScript (ES2019 on:
+// U+2028 and U+2029 too); "</" is escaped so that no string in it can end a <script> early.
 std::string scriptCall(const char* function, const Json& arg1, const Json& arg2) {
-  // "</" must not end the script early; U+2028/2029 are valid JSON but not valid JS before ES2019.
   std::string text = std::string(function) + "(" + dumpJson(arg1) + "," + dumpJson(arg2) + ");\n";
   std::string out;
   out.reserve(text.size());

@@ -23,12 +23,6 @@ namespace {
 
 constexpr const char* kObservables[] = {"scan", "camera", "depth", "people", "topdown"};
 
-Vec2 centroid(std::span<const Vec2> polygon) {
-  Vec2 c = Vec2::Zero();
-  for (const Vec2& p : polygon) c += p;
-  return polygon.empty() ? c : Vec2(c / static_cast<double>(polygon.size()));
-}
-
 }  // namespace
 
 PyEnv::PyEnv(const std::string& task, int scenario, const std::string& method, const std::vector<std::string>& observe,
@@ -263,20 +257,17 @@ py::object PyEnv::target() {
     const SuccessSpec::Goal& g = *t.success.goal;
     if (g.point) return py::make_tuple(g.point->x(), g.point->y());
     if (g.object_footprint.size() >= 3) {
-      const Vec2 c = centroid(g.object_footprint);
+      const Vec2 c = vertexMean(g.object_footprint);
       return py::make_tuple(c.x(), c.y());
     }
-    if (g.region)
-      for (const NamedRegion& r : t.scene.regions)
-        if (r.label == *g.region || r.category == *g.region) {
-          const Vec2 c = centroid(r.polygon);
-          return py::make_tuple(c.x(), c.y());
-        }
+    for (const NamedRegion& r : t.scene.regions)
+      if (isGoalRegion(t.success, r)) {
+        const Vec2 c = vertexMean(r.polygon);
+        return py::make_tuple(c.x(), c.y());
+      }
   }
-  if (t.success.follow)
-    for (const sim::PedestrianState& p : e.world().pedestrians())
-      if (p.spec->name == t.success.follow->subject || p.spec->type == t.success.follow->subject)
-        return py::make_tuple(p.position.x(), p.position.y());
+  for (const sim::PedestrianState& p : e.world().pedestrians())
+    if (isFollowSubject(t.success, p.spec->name, p.spec->type)) return py::make_tuple(p.position.x(), p.position.y());
   const sim::Scenario& s = t.scenarios[static_cast<std::size_t>(scenario_ - 1)];
   if (s.goal) return py::make_tuple(s.goal->position.x(), s.goal->position.y());
   return py::none();

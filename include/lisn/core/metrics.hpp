@@ -195,6 +195,21 @@ inline std::vector<double> sampleDurations(const std::vector<double>& t) {
 }
 }  // namespace metrics_detail
 
+/// What a task's success test names, matched as the metrics match it (a label or category, a
+/// name or type, case-insensitive): for whoever draws or reports on it.
+inline bool isForbidden(const SuccessSpec& success, const NamedRegion& region) {
+  return std::any_of(success.forbidden.begin(), success.forbidden.end(),
+                     [&](const std::string& f) { return metrics_detail::matches(region, f); });
+}
+inline bool isGoalRegion(const SuccessSpec& success, const NamedRegion& region) {
+  return success.goal && success.goal->region && metrics_detail::matches(region, *success.goal->region);
+}
+inline bool isFollowSubject(const SuccessSpec& success, std::string_view name, std::string_view type) {
+  if (!success.follow) return false;
+  const std::string w = metrics_detail::lower(success.follow->subject);
+  return metrics_detail::lower(name) == w || metrics_detail::lower(type) == w;
+}
+
 inline constexpr double kStillSpeed = 0.01;     ///< m/s: below it the robot is not moving
 inline constexpr double kIntimateSpace = 0.45;  ///< m (Hall's proxemics, as HuNavSim)
 inline constexpr double kPersonalSpace = 1.2;

@@ -29,6 +29,14 @@ inline double signedArea(std::span<const Vec2> polygon) {
 
 /// Even-odd containment. Points exactly on an edge count as inside for edges whose lower
 /// end they share (the usual half-open rule), so adjacent polygons never both contain them.
+/// The mean of a polygon's vertices: where its label goes (inside it for the convex rooms and
+/// zones of the scenes; not the area centroid). The origin for no vertices.
+inline Vec2 vertexMean(std::span<const Vec2> polygon) {
+  Vec2 c = Vec2::Zero();
+  for (const Vec2& v : polygon) c += v;
+  return polygon.empty() ? c : Vec2(c / static_cast<double>(polygon.size()));
+}
+
 inline bool containsPoint(std::span<const Vec2> polygon, const Vec2& p) {
   bool inside = false;
   for (std::size_t i = 0, n = polygon.size(), j = n - 1; i < n; j = i++) {
