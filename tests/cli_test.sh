@@ -146,6 +146,14 @@ sed -e 's/"config": {/"config": null, "was": {/' "$tmp/s1/results.json" > "$tmp/
 expect_exit 2 'expected an object with a "config" object' merge "$tmp/noconf" "$tmp/s2" --out "$tmp/bad2"
 mkdir -p "$tmp/nosuccess"; sed -e 's/"success": \(true\|false\),//' "$tmp/s2/results.json" > "$tmp/nosuccess/results.json"
 expect_exit 2 "lack a field the summary needs" merge "$tmp/s1" "$tmp/nosuccess" --out "$tmp/bad3"
+mkdir -p "$tmp/norepeat"; sed -e 's/"repeat": [0-9]*,//' "$tmp/s2/results.json" > "$tmp/norepeat/results.json"
+expect_exit 2 "/episodes/0/repeat: expected an integer" merge "$tmp/s1" "$tmp/norepeat" --out "$tmp/bad4"
+check "a refused merge writes no results.json" test ! -e "$tmp/bad4/results.json"
+# lisn_bench report reads what it is given as it would a task file: which file, where, what.
+expect_exit 2 "norepeat/results.json: /episodes/0/repeat: expected an integer" report "$tmp/norepeat"
+cp -r "$tmp/j1" "$tmp/damaged"; first=$(ls "$tmp/damaged/trajectories/"*_r0.jsonl | head -n 1)
+sed -i '2s/"t":/"time":/' "$first"
+expect_exit 2 "$(basename "$first"):2: not a trajectory line" report "$tmp/damaged"
 expect_exit 2 "two tasks are named 'follow_doctor'" --task follow_doctor --task follow_doctor
 check "merge refuses different configurations" bash -c "'$bench' --task reception_desk --repeats 1 --max-time 5 --seed 3 --out '$tmp/other' >/dev/null 2>&1; ! '$bench' merge '$tmp/j1' '$tmp/other' --out '$tmp/bad' 2>/dev/null"
 

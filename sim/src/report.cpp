@@ -3,6 +3,7 @@
 #include "lisn/sim/report.hpp"
 
 #include "json_io.hpp"
+#include "lisn/modulation/tools.hpp"
 #include "lisn/sim/bench.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
@@ -10,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -94,17 +96,25 @@ Json episodeData(const fs::path& dir, const std::string& base) {
   // Columns by name, in the order the file first names them (Json objects keep it).
   Json t = Json::array(), robot = Json::array(), v = Json::array(), collisions = Json::array();
   Json people = Json::object(), objects = Json::object();
-  std::istringstream lines(readText(dir / "trajectories" / (base + ".jsonl")));
+  const fs::path trajectory = dir / "trajectories" / (base + ".jsonl");
+  std::istringstream lines(readText(trajectory));
+  std::size_t number = 0;
   for (std::string line; std::getline(lines, line);) {
+    ++number;
     if (line.empty()) continue;
-    const Json l = parseBounded(line);
-    t.push_back(l.at("t"));
-    robot.push_back({l.at("x"), l.at("y"), l.at("yaw")});
-    v.push_back(l.at("v"));
-    collisions.push_back(l.contains("collisions") ? l.at("collisions") : Json(nullptr));
-    for (const auto& [name, xy] : l.at("people").items()) people[name].push_back(xy);
-    if (l.contains("objects"))
-      for (const auto& [name, pose] : l.at("objects").items()) objects[name].push_back(pose);
+    try {
+      const Json l = parseBounded(line);
+      t.push_back(l.at("t"));
+      robot.push_back({l.at("x"), l.at("y"), l.at("yaw")});
+      v.push_back(l.at("v"));
+      collisions.push_back(l.contains("collisions") ? l.at("collisions") : Json(nullptr));
+      for (const auto& [name, xy] : l.at("people").items()) people[name].push_back(xy);
+      if (l.contains("objects"))
+        for (const auto& [name, pose] : l.at("objects").items()) objects[name].push_back(pose);
+    } catch (const std::exception& err) {  // parse errors and missing keys alike
+      throw UsageError(trajectory.string() + ":" + std::to_string(number) + ": not a trajectory line (expected t, x, y, yaw, v "
+                       "and people): " + clippedForNote(err.what(), 200));
+    }
   }
   e["t"] = t;
   e["robot"] = robot;
@@ -118,7 +128,11 @@ Json episodeData(const fs::path& dir, const std::string& base) {
   if (fs::exists(slow)) {
     std::istringstream ev(readText(slow));
     for (std::string line; std::getline(ev, line);)
-      if (!line.empty()) events.push_back(parseBounded(line));
+      if (!line.empty()) try {
+          events.push_back(parseBounded(line));
+        } catch (const std::exception& err) {
+          throw UsageError(slow.string() + ": a line is not JSON: " + clippedForNote(err.what(), 200));
+        }
   }
   e["events"] = events;
   Json views = Json::array();
@@ -151,15 +165,54 @@ std::string scriptCall(const char* function, const Json& arg1, const Json& arg2)
   return out;
 }
 
+
+Json parseFile(const fs::path& file) {
+  try {
+    return parseBounded(readText(file));
+  } catch (const std::exception& e) {  // a syntax error, a number beyond a double, too deep
+    throw UsageError(file.string() + " is not valid JSON: " + clippedForNote(e.what(), 300));
+  }
+}
+
+// results.json as the report reads it, checked first: a merge's, another version's or a
+// hand-edited one fails here, saying where, instead of halfway through the page's files.
+Json readResultsForReport(const fs::path& file) {
+  Json r = parseFile(file);
+  const std::string f = file.string() + ": ";
+  if (!r.is_object()) throw UsageError(f + "expected an object (a lisn_bench results.json)");
+  if (!r.contains("config") || !r["config"].is_object()) throw UsageError(f + "/config: expected an object");
+  const Json& config = r["config"];
+  if (!config.contains("tasks") || !config["tasks"].is_array()) throw UsageError(f + "/config/tasks: expected an array of task names");
+  for (std::size_t k = 0; k < config["tasks"].size(); ++k)
+    if (!config["tasks"][k].is_string()) throw UsageError(f + "/config/tasks/" + std::to_string(k) + ": expected a task name");
+  if (!r.contains("summary")) throw UsageError(f + "/summary: missing");
+  // Older results.json files lack these; present, they must be what lisn_bench writes.
+  if (r.contains("interrupted") && !r["interrupted"].is_boolean()) throw UsageError(f + "/interrupted: expected true or false");
+  if (r.contains("run_episodes") && !r["run_episodes"].is_number_unsigned()) throw UsageError(f + "/run_episodes: expected a count");
+  if (r.contains("version") && !r["version"].is_string()) throw UsageError(f + "/version: expected a string");
+  if (!r.contains("episodes") || !r["episodes"].is_array()) throw UsageError(f + "/episodes: expected an array");
+  for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
+    const Json& e = r["episodes"][k];
+    const std::string where = f + "/episodes/" + std::to_string(k);
+    if (!e.is_object()) throw UsageError(where + ": expected an object");
+    for (const char* key : {"task", "method"})
+      if (!e.contains(key) || !e[key].is_string()) throw UsageError(where + "/" + key + ": expected a string");
+    for (const char* key : {"scenario", "repeat"})
+      if (!e.contains(key) || !e[key].is_number_unsigned())
+        throw UsageError(where + "/" + key + ": expected an integer ≥ 0" + (e.contains(key) ? ", not " + clippedForNote(e[key].dump(), 60) : ""));
+  }
+  return r;
+}
+
 }  // namespace
 
 ReportSummary writeReport(const fs::path& dir) {
   const fs::path results_file = dir / "results.json";
   std::error_code ec;
   if (!fs::is_regular_file(results_file, ec)) throw UsageError(dir.string() + " has no results.json: not a lisn_bench output directory");
-  const Json results = parseBounded(readText(results_file));
+  const Json results = readResultsForReport(results_file);
   Json timing = nullptr;
-  if (fs::is_regular_file(dir / "timing.json", ec)) timing = parseBounded(readText(dir / "timing.json"));
+  if (fs::is_regular_file(dir / "timing.json", ec)) timing = parseFile(dir / "timing.json");
 
   ReportSummary summary;
   Json scenes = Json::object();
@@ -177,7 +230,8 @@ ReportSummary writeReport(const fs::path& dir) {
   Json episodes = Json::array();
   for (const Json& row : results.at("episodes")) {
     const std::string base = row.at("task").get<std::string>() + "_" + row.at("method").get<std::string>() + "_s" +
-                             std::to_string(row.at("scenario").get<int>()) + "_r" + std::to_string(row.at("repeat").get<int>());
+                             std::to_string(row.at("scenario").get<std::uint64_t>()) + "_r" +
+                             std::to_string(row.at("repeat").get<std::uint64_t>());
     Json r = row;
     r["base"] = base;
     const bool replay = fs::is_regular_file(dir / "trajectories" / (base + ".jsonl"), ec);
