@@ -105,6 +105,34 @@ TEST_CASE("a person behind a wall is hidden; walls and signs where expected", "[
   CHECK(blue > 1000);  // the panel
 }
 
+TEST_CASE("a long name on a narrow panel goes on two lines, on a wide one on one", "[sim][camera]") {
+  // "PATIENT ROOM" 0.8 m high at 4.97 m (rows 240 − 320·1.2/4.97 = 162.7 … 240 − 320·0.4/4.97
+  // = 214.2, the panel's middle, z = 1.4 m, at row 188.5): on a 1.2 m panel two lines give the
+  // larger letters, and the middle row falls between them; on a 4 m panel one line does, and its
+  // capitals cross the middle. Letters: white on the panel's blue.
+  const auto letters = [](double half_width, int v) {
+    Scene s = testing::boxScene();
+    s.signs.push_back({"PATIENT ROOM", Vec2(4.97, half_width), Vec2(4.97, -half_width), 1.0, 1.8, "#1f4e79", "#ffffff"});
+    World world(s, {Vec2(0, 0), 0.0}, {}, WorldConfig{}, 1);
+    Renderer renderer(s);
+    CameraFrame f;
+    renderer.renderCamera(world, CameraSpec{}, f);
+    const int u0 = static_cast<int>(320 - 320 * half_width / 4.97) + 2, u1 = static_cast<int>(320 + 320 * half_width / 4.97) - 2;
+    const auto white = [&](int row) {
+      int n = 0;
+      for (int u = std::max(u0, 0); u <= std::min(u1, 639); ++u) n += f.image.at(u, row).r > 150;
+      return n;
+    };
+    return white(v);
+  };
+  CHECK(letters(0.6, 188) == 0);
+  CHECK(letters(2.0, 188) > 10);
+  // The narrow panel's lines (its block of text 0.34 of full size, width-bound, centred): the
+  // capitals of the first on rows ≈ 176–185, of the second on rows ≈ 190–199.
+  CHECK(letters(0.6, 180) > 0);
+  CHECK(letters(0.6, 194) > 0);
+}
+
 TEST_CASE("rendering is deterministic and ids are stable", "[sim][camera][determinism]") {
   const Task task = findTask("follow_doctor");
   const auto ic = randomizeInitialConditions(task, task.scenarios[0], 1, 0.267);

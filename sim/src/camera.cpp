@@ -28,10 +28,56 @@ struct Surface {
 
 struct SignTexture {
   Rgb background, text;
-  std::vector<std::uint8_t> coverage;  // the text, rasterised
+  std::vector<std::uint8_t> coverage;  // the text, rasterised: one line, or two stacked
   int tw = 0, th = 0;
   double aspect = 1.0;  // panel width / height
+  double scale = 1.0;   // texture pixels → panel pixels (signColor's units), ≤ 1
 };
+
+// Sign text is rasterised at kSignLinePx a line. In a panel kSignLinePx / 0.7 high (signColor's
+// units), one line at full size is 70% of the panel; a layout may fill 90% of the width and 80%
+// of the height.
+constexpr double kSignLinePx = 64.0;
+constexpr double kSignPanelPx = kSignLinePx / 0.7;
+
+double signScale(double aspect, double block_w, double block_h) {
+  const double pw = kSignPanelPx * aspect;
+  return std::min({1.0, 0.9 * pw / block_w, 0.8 * kSignPanelPx / block_h});
+}
+
+// The text on one line, or on two split at a space, whichever gives the larger letters on the
+// panel: a long name on a short, tall panel ("PATIENT" over "ROOM 4") reads from further away.
+// Two lines must win by a tenth, so that a sign that fits on one line stays on one.
+void layOutSign(const Font& font, const std::string& text, SignTexture& t) {
+  t.coverage = font.rasterize(text, kSignLinePx, t.tw, t.th);
+  t.scale = signScale(t.aspect, t.tw, t.th);
+  // The most even split gives the narrowest block, so the largest letters of any split.
+  std::size_t best_split = std::string::npos;
+  double narrowest = 0.0;
+  for (std::size_t k = text.find(' '); k != std::string::npos; k = text.find(' ', k + 1)) {
+    const double w = std::max(font.textWidth(text.substr(0, k), kSignLinePx), font.textWidth(text.substr(k + 1), kSignLinePx)) + 2;
+    if (best_split == std::string::npos || w < narrowest) narrowest = w, best_split = k;
+  }
+  const double gap = 0.15 * kSignLinePx;
+  if (best_split == std::string::npos || signScale(t.aspect, narrowest, 2 * t.th + gap) <= 1.1 * t.scale) return;
+  int w1 = 0, h1 = 0, w2 = 0, h2 = 0;
+  const auto first = font.rasterize(text.substr(0, best_split), kSignLinePx, w1, h1);
+  const auto second = font.rasterize(text.substr(best_split + 1), kSignLinePx, w2, h2);
+  const int line_gap = static_cast<int>(std::lround(gap));
+  t.tw = std::max(w1, w2);
+  t.th = h1 + line_gap + h2;
+  t.coverage.assign(static_cast<std::size_t>(t.tw) * static_cast<std::size_t>(t.th), 0);
+  const auto blit = [&](const std::vector<std::uint8_t>& line, int w, int h, int y0) {
+    const int x0 = (t.tw - w) / 2;  // each line centred
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        t.coverage[static_cast<std::size_t>(y0 + y) * static_cast<std::size_t>(t.tw) + static_cast<std::size_t>(x0 + x)] =
+            line[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x)];
+  };
+  blit(first, w1, h1, 0);
+  blit(second, w2, h2, h1 + line_gap);
+  t.scale = signScale(t.aspect, t.tw, t.th);
+}
 
 // Ray (origin o, unit direction d) against segment a–b: distance t ≥ 0 and parameter s ∈ [0, 1].
 bool raySegment(const Vec2& o, const Vec2& d, const Vec2& a, const Vec2& b, double& t, double& s) {
@@ -137,8 +183,8 @@ struct Renderer::Impl {
       SignTexture t;
       t.background = parseColor(g.color);
       t.text = parseColor(g.text_color);
-      t.coverage = font.rasterize(g.text, 64.0, t.tw, t.th);
       t.aspect = (g.to - g.from).norm() / (g.top_m - g.bottom_m);
+      layOutSign(font, g.text, t);
       signs.push_back(std::move(t));
       surfaces.push_back({g.from, g.to, g.bottom_m, g.top_m, t.background, instance::kSignBase + static_cast<std::int32_t>(i),
                           static_cast<int>(i)});
@@ -227,8 +273,8 @@ struct Renderer::Impl {
 
   Rgb signColor(const Surface& s, double u_along, double t_down) const {
     const SignTexture& tex = signs[static_cast<std::size_t>(s.sign)];
-    const double ph = 64.0 / 0.7, pw = ph * tex.aspect;  // the panel in text pixels
-    const double k = std::min(1.0, 0.9 * pw / tex.tw);
+    const double ph = kSignPanelPx, pw = ph * tex.aspect;  // the panel in text pixels
+    const double k = tex.scale;
     const double px = u_along * pw, py = t_down * ph;
     const double tx = (px - (pw - k * tex.tw) / 2) / k, ty = (py - (ph - k * tex.th) / 2) / k;
     if (tx < 0 || ty < 0 || tx >= tex.tw || ty >= tex.th) return tex.background;
