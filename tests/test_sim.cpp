@@ -4,6 +4,8 @@
 // threads), modulation timing, and one plain-SFM scenario per LISN task.
 #include "lisn/core/random.hpp"
 #include "lisn/modulation/rules.hpp"
+#include "lisn/sim/bench.hpp"
+#include "lisn/sim/camera.hpp"
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/plots.hpp"
 #include "lisn/sim/results.hpp"
@@ -14,8 +16,11 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <bit>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <thread>
 
@@ -469,4 +474,98 @@ TEST_CASE("a collision is written on the trajectory sample at or after it", "[si
   // 0.15 s lands on the 0.2 s sample; 0.9 s, after the last, on the last.
   CHECK(lines[2].find(R"("collisions":[{"t":0.15,"kind":"person","other":"Visitor_1"},{"t":0.9,"kind":"obstacle","other":"wall"}])") !=
         std::string::npos);
+}
+
+TEST_CASE("a trajectory file reads back as the record it was written from, to the millimetre", "[sim]") {
+  const auto task = lisn::sim::findTask("forklift_hurry");
+  lisn::sim::EpisodeConfig cfg;
+  cfg.max_time_s = 4.0;
+  const auto r = lisn::sim::runEpisode(task, 0, 0, 0, nullptr, cfg);
+  const std::string jsonl = lisn::sim::trajectoryJsonl(r.record);
+  const auto dir = std::filesystem::temp_directory_path() / "lisn_test_trajectory_read";
+  std::filesystem::create_directories(dir);
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir / name, std::ios::binary) << text;
+    return dir / name;
+  };
+  const lisn::EpisodeRecord back = lisn::sim::readTrajectoryJsonl(write("t.jsonl", jsonl));
+  REQUIRE(back.t.size() == r.record.t.size());
+  REQUIRE(back.people.size() == r.record.people.size());
+  REQUIRE(back.objects.size() == r.record.objects.size());
+  for (std::size_t k = 0; k < back.t.size(); ++k) {
+    CHECK(std::abs(back.t[k] - r.record.t[k]) <= 5e-4);
+    CHECK((back.robot[k].position - r.record.robot[k].position).cwiseAbs().maxCoeff() <= 5e-4 + 1e-12);
+    CHECK(std::abs(back.robot[k].yaw - r.record.robot[k].yaw) <= 5e-4 + 1e-12);
+    for (std::size_t i = 0; i < back.people.size(); ++i) {
+      CHECK(back.people[i].name == r.record.people[i].name);
+      CHECK((back.people[i].positions[k] - r.record.people[i].positions[k]).cwiseAbs().maxCoeff() <= 5e-4 + 1e-12);
+    }
+    CHECK((back.objects[0].poses[k].position - r.record.objects[0].poses[k].position).cwiseAbs().maxCoeff() <= 5e-4 + 1e-12);
+  }
+  // Written again, the same bytes: the reader loses nothing the file had.
+  CHECK(lisn::sim::trajectoryJsonl(back) == jsonl);
+
+  // Damage names the file, the line and the field.
+  const std::string second = jsonl.substr(jsonl.find('\n') + 1);
+  const auto line2 = [&](const std::string& from, const std::string& to) {
+    std::string text = jsonl;
+    const auto at = text.find(from, jsonl.find('\n'));
+    REQUIRE(at != std::string::npos);
+    return write("bad.jsonl", text.replace(at, from.size(), to));
+  };
+  using Catch::Matchers::Contains;
+  CHECK_THROWS_WITH(lisn::sim::readTrajectoryJsonl(line2("\"yaw\":", "\"heading\":")), Contains("bad.jsonl:2: not a trajectory line: no \"yaw\""));
+  CHECK_THROWS_WITH(lisn::sim::readTrajectoryJsonl(line2("\"Visitor_1\"", "\"Visitor_9\"")), Contains("bad.jsonl:2: /people/Visitor_9: not on the first line"));
+  CHECK_THROWS_WITH(lisn::sim::readTrajectoryJsonl(line2("\"x\":", "\"x\":\"east\",\"was\":")), Contains("bad.jsonl:2: /x: expected a number"));
+  CHECK_THROWS_WITH(lisn::sim::readTrajectoryJsonl(write("cut.jsonl", jsonl.substr(0, jsonl.size() / 2))), Contains("cut.jsonl:") && Contains("not JSON"));
+  CHECK_THROWS_WITH(lisn::sim::readTrajectoryJsonl(write("empty.jsonl", "")), Contains("empty.jsonl: no sample"));
+  CHECK_THROWS_AS(lisn::sim::readTrajectoryJsonl(dir / "none.jsonl"), lisn::sim::UsageError);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("a world placed at a recorded sample renders what the stepped world rendered", "[sim][camera]") {
+  // Forklift in Hurry at 4.9 s: the robot, four people and the moving pallet jack. A second
+  // world, of the same people anywhere, placed at the record's sample of that time draws the
+  // same camera frame, pixel for pixel, depth and ids too. (An episode records a tick's sample
+  // at the start of the next step(): after 49 steps the world is at 4.9 s, after 50 the record
+  // holds 4.9 s's sample.)
+  const auto task = lisn::sim::findTask("forklift_hurry");
+  lisn::sim::EpisodeConfig cfg;
+  cfg.max_time_s = 30.0;
+  lisn::sim::Episode ep(task, 0, 0, 0, nullptr, cfg);
+  for (int i = 0; i < 49; ++i) REQUIRE(ep.step());
+  const Renderer renderer(task.scene);
+  CameraFrame stepped, replayed;
+  renderer.renderCamera(ep.world(), CameraSpec{}, stepped);
+  const lisn::Pose2 robot_then = ep.world().robot().pose, object_then = ep.world().dynamicObjects()[0].pose;
+  REQUIRE(ep.step());
+  std::vector<PedestrianSpec> specs;
+  for (const PedestrianState& p : ep.world().pedestrians()) specs.push_back(*p.spec);
+  World placed(task.scene, {Vec2(0, 0), 0.0}, specs, WorldConfig{}, 99);
+  const lisn::EpisodeRecord& rec = ep.record();
+  REQUIRE(rec.t.size() == 50);
+  CHECK_THAT(rec.t.back(), WithinAbs(4.9, 1e-9));
+  placed.placeAt(rec, rec.t.size() - 1);
+  CHECK(placed.time() == rec.t.back());
+  CHECK(placed.robot().pose.position == robot_then.position);
+  CHECK(placed.dynamicObjects()[0].pose.position == object_then.position);
+  renderer.renderCamera(placed, CameraSpec{}, replayed);
+  CHECK(stepped.image.rgb == replayed.image.rgb);
+  CHECK(stepped.depth == replayed.depth);
+  CHECK(stepped.instance == replayed.instance);
+  // A walking person faces the way it walks: towards the next sample (here, from the one before).
+  const lisn::PersonTrack& walker = *std::max_element(rec.people.begin(), rec.people.end(), [&](const auto& a, const auto& b) {
+    const std::size_t n = rec.t.size() - 1;
+    return (a.positions[n] - a.positions[n - 1]).norm() < (b.positions[n] - b.positions[n - 1]).norm();
+  });
+  const std::size_t n = rec.t.size() - 1;
+  const Vec2 step = walker.positions[n] - walker.positions[n - 1];
+  REQUIRE(step.norm() > 0.05);
+  const auto it = std::find_if(placed.pedestrians().begin(), placed.pedestrians().end(), [&](const auto& p) { return p.spec->name == walker.name; });
+  REQUIRE(it != placed.pedestrians().end());
+  CHECK_THAT(it->yaw, WithinAbs(std::atan2(step.y(), step.x()), 1e-12));
+  // The record of another scenario is refused, naming who is missing.
+  World other(task.scene, {Vec2(0, 0), 0.0}, std::span(specs).first(specs.size() - 1), WorldConfig{}, 1);
+  CHECK_THROWS_WITH(other.placeAt(rec, 0), Catch::Matchers::Contains("a record of another scenario"));
+  CHECK_THROWS_WITH(placed.placeAt(rec, rec.t.size()), Catch::Matchers::Contains("sample " + std::to_string(rec.t.size())));
 }

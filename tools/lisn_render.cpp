@@ -5,12 +5,15 @@
 //   lisn_render [--task NAME|FILE] [--scenario K] [--out DIR] [--time S]
 //   lisn_render --all --out docs/images      (scenario 1 of each of the five tasks)
 //   lisn_render --video ep.mp4 --task forklift_hurry --method modulator --scenario 1 [--repeat R] [--view camera]
+//   lisn_render --video ep.mp4 --trajectory out/trajectories/forklift_hurry_modulator_s1_r0.jsonl
+#include <lisn/nav/methods.hpp>
 #include <lisn/sim/bench.hpp>
 #include <lisn/sim/camera.hpp>
 #include <lisn/sim/episode.hpp>
 #include <lisn/sim/results.hpp>
 #include <lisn/sim/task_loader.hpp>
 
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,6 +26,9 @@
 #include <fstream>
 #include <sstream>
 #include <optional>
+#include <cctype>
+#include <utility>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -34,7 +40,8 @@ usage:
   lisn_render [--task NAME|FILE] [--scenario K] [--time S] [--out DIR]
   lisn_render --all --out DIR
   lisn_render --video FILE.mp4 [--task T] [--method M] [--scenario K] [--repeat R] [--seed S]
-              [--view topdown|camera] [--max-time S] [--trajectory FILE.jsonl]
+              [--view topdown|camera] [--max-time S]
+  lisn_render --video FILE.mp4 --trajectory FILE.jsonl [--task T] [--scenario K] [--view V]
 
   --task T       a task name or task file (default follow_doctor)
   --scenario K   its scenario K, 1-based (default 1)
@@ -43,15 +50,16 @@ usage:
   --all          scenario 1 of each of the five LISN tasks
   --help         this text
 
-  --video FILE   an MP4 of the episode lisn_bench runs for --task, --method (default
-                 modulator, the rules), --scenario, --repeat (default 0) and --seed (default
-                 0): the episode is run again, which gives its trajectory to the byte, and drawn
-                 at 10 frames a second, from above (--view topdown, the default: the robot's
-                 path so far, its field of view, the people) or from the robot's camera
-                 (--view camera). Needs ffmpeg on the PATH (tools/install-deps.sh installs it).
-  --trajectory F the episode's trajectories/<episode>.jsonl: checked against the run, so a
-                 video that would not show that episode is refused (a VLM run's is not the
-                 rules' one)
+  --video FILE   an MP4 of an episode at 10 frames a second, from above (--view topdown,
+                 the default: the robot's path so far, its field of view, the people) or from
+                 the robot's camera (--view camera). Needs ffmpeg on the PATH
+                 (tools/install-deps.sh installs it). Without --trajectory, the episode
+                 lisn_bench runs for --task, --method (default modulator, the rules),
+                 --scenario, --repeat (default 0) and --seed (default 0), run again: its
+                 trajectory to the byte.
+  --trajectory F the episode of a trajectory file, trajectories/<episode>.jsonl of any run
+                 (a VLM's too), drawn as the file has it; its task and scenario from its name,
+                 unless --task and --scenario are given
 )";
 
 void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, const std::filesystem::path& out) {
@@ -82,11 +90,13 @@ void render(const lisn::sim::Task& task, std::size_t scenario, double time_s, co
               ms[ms.size() / 2]);
 }
 
-// The episode of a lisn_bench job, stepped and drawn frame by frame into ffmpeg's stdin.
+// An episode drawn frame by frame into ffmpeg's stdin: run again on the rules, or read from
+// its trajectory file.
 struct VideoRequest {
-  std::string file, view = "topdown", method = "modulator";
-  int repeat = 0;
-  std::uint64_t seed = 0;
+  std::string file, view = "topdown";
+  std::optional<std::string> method;
+  std::optional<int> repeat;
+  std::optional<std::uint64_t> seed;
   std::optional<double> max_time;
   std::optional<std::string> trajectory;
 };
@@ -103,12 +113,96 @@ bool onPath(const std::string& program) {
   return false;
 }
 
-int video(const std::string& task_name, int scenario, const VideoRequest& v) {
+// ffmpeg reading raw RGB frames of one size on its stdin, writing an H.264 MP4 at 10 frames a
+// second (the record rate: a frame per trajectory sample).
+class Mp4Writer {
+ public:
+  Mp4Writer(std::string file, int width, int height) : file_(std::move(file)) {
+    const std::string size = std::to_string(width) + "x" + std::to_string(height);
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("cannot make a pipe to ffmpeg");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(fds[0], 0);
+      close(fds[1]);
+      // H.264 in yuv420p needs an even width and height: padded by one pixel when odd.
+      execlp("ffmpeg", "ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size.c_str(), "-r", "10", "-i",
+             "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart",
+             file_.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    close(fds[0]);
+    out_ = fdopen(fds[1], "wb");
+  }
+  Mp4Writer(const Mp4Writer&) = delete;
+  Mp4Writer& operator=(const Mp4Writer&) = delete;
+  ~Mp4Writer() {  // abandoned (an error on the way): no half-written file is left
+    if (!out_) return;
+    std::fclose(out_);
+    kill(pid_, SIGTERM);
+    waitpid(pid_, nullptr, 0);
+    std::remove(file_.c_str());
+  }
+
+  /// False once ffmpeg stopped reading (it failed: finish() says so).
+  bool send(const lisn::sim::Image& img) {
+    if (!broken_ && std::fwrite(img.rgb.data(), 1, img.rgb.size(), out_) != img.rgb.size()) broken_ = true;
+    if (!broken_) ++frames_;
+    return !broken_;
+  }
+  void finish() {
+    if (finish(std::nothrow)) return;
+    std::remove(file_.c_str());
+    throw std::runtime_error("ffmpeg could not write " + file_ + (status_ >= 0 ? " (exit " + std::to_string(status_) + ")" : ""));
+  }
+  [[nodiscard]] std::size_t frames() const { return frames_; }
+
+ private:
+  bool finish(std::nothrow_t) {
+    std::fclose(out_);
+    out_ = nullptr;
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    status_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return !broken_ && status_ == 0;
+  }
+  std::string file_;
+  pid_t pid_ = -1;
+  std::FILE* out_ = nullptr;
+  bool broken_ = false;
+  int status_ = -1;
+  std::size_t frames_ = 0;
+};
+
+// One frame of `world`: the robot's camera, or the top-down view with the path so far.
+lisn::sim::Image videoFrame(const lisn::sim::Renderer& renderer, const lisn::sim::World& world, const std::string& view,
+                            std::vector<lisn::Vec2> path) {
   using namespace lisn::sim;
+  if (view == "camera") {
+    CameraFrame f;
+    renderer.renderCamera(world, CameraSpec{}, f);
+    return std::move(f.image);
+  }
+  TopDownOptions o;
+  o.camera_fov_rad = CameraSpec{}.fov_rad;
+  o.path = std::move(path);
+  return renderer.renderTopDown(world, o);
+}
+
+void checkVideoRequest(const VideoRequest& v) {
   if (v.view != "topdown" && v.view != "camera") throw lisn::Error("--view expects topdown or camera, got '" + v.view + "'");
   if (!onPath("ffmpeg"))
     throw lisn::Error("--video needs ffmpeg on the PATH to encode the MP4 (Debian: apt-get install ffmpeg; tools/install-deps.sh installs it)");
-  std::vector<std::string> args{"--task", task_name, "--method", v.method, "--scenario", std::to_string(scenario), "--seed", std::to_string(v.seed)};
+}
+
+// The episode lisn_bench runs for the job, run again: its trajectory to the byte.
+int videoOfRun(const std::string& task_name, int scenario, const VideoRequest& v) {
+  using namespace lisn::sim;
+  checkVideoRequest(v);
+  const std::string method = v.method.value_or("modulator");
+  const int repeat = v.repeat.value_or(0);
+  const std::uint64_t seed = v.seed.value_or(0);
+  std::vector<std::string> args{"--task", task_name, "--method", method, "--scenario", std::to_string(scenario), "--seed", std::to_string(seed)};
   if (v.max_time) args.insert(args.end(), {"--max-time", std::to_string(*v.max_time)});
   const BenchOptions options = parseBenchArgs(args);
   const BenchTasks tasks = loadBenchTasks(options);
@@ -116,78 +210,100 @@ int video(const std::string& task_name, int scenario, const VideoRequest& v) {
   if (scenario < 1 || scenario > static_cast<int>(task.scenarios.size()))
     throw lisn::Error("--scenario " + std::to_string(scenario) + ": task '" + task.name + "' has scenarios 1.." + std::to_string(task.scenarios.size()));
   const Renderer own(task.scene);
-  const BenchJob job{&task, v.method, static_cast<std::size_t>(scenario - 1), v.repeat, tasks.renderers.front() ? tasks.renderers.front().get() : &own};
+  const BenchJob job{&task, method, static_cast<std::size_t>(scenario - 1), repeat, tasks.renderers.front() ? tasks.renderers.front().get() : &own};
   BenchEpisode setup = benchEpisode(job, options);
-  Episode episode(task, job.scenario, v.repeat, v.seed, setup.modulator.get(), setup.config);
-  const Renderer& renderer = *job.renderer;
-
-  // One frame per record tick (10 Hz): the state each trajectory line holds.
+  Episode episode(task, job.scenario, repeat, seed, setup.modulator.get(), setup.config);
+  // Frame k shows the world at k × 0.1 s, the time of the trajectory's sample k: before the
+  // first step, then after each (the step that ends the episode records, and moves nothing).
   auto frame = [&]() {
-    if (v.view == "camera") {
-      CameraFrame f;
-      renderer.renderCamera(episode.world(), CameraSpec{}, f);
-      return std::move(f.image);
-    }
-    TopDownOptions o;
-    o.camera_fov_rad = CameraSpec{}.fov_rad;
     std::vector<lisn::Vec2> path;
     for (const lisn::Pose2& p : episode.record().robot) path.push_back(p.position);
     path.push_back(episode.world().robot().pose.position);  // to where it is now
-    o.path = path;
-    return renderer.renderTopDown(episode.world(), o);
+    return videoFrame(*job.renderer, episode.world(), v.view, std::move(path));
   };
-  Image first = frame();
-  const std::string size = std::to_string(first.width) + "x" + std::to_string(first.height);
-  int fds[2];
-  if (pipe(fds) != 0) throw std::runtime_error("cannot make a pipe to ffmpeg");
-  const pid_t pid = fork();
-  if (pid == 0) {
-    dup2(fds[0], 0);
-    close(fds[1]);
-    // H.264 in yuv420p needs an even width and height: padded by one pixel when odd.
-    execlp("ffmpeg", "ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size.c_str(), "-r", "10", "-i", "-",
-           "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart", v.file.c_str(),
-           static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  close(fds[0]);
-  std::FILE* pipe_out = fdopen(fds[1], "wb");
-  std::size_t frames = 0;
-  bool broken = false;
-  auto send = [&](const Image& img) {
-    if (!broken && std::fwrite(img.rgb.data(), 1, img.rgb.size(), pipe_out) != img.rgb.size()) broken = true;
-    ++frames;
-  };
-  // Frame k shows the world at k × 0.1 s, the time of the trajectory's sample k: before the
-  // first step, then after each (the step that ends the episode records, and moves nothing).
-  send(first);
-  while (!broken && episode.step()) send(frame());
-  std::fclose(pipe_out);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (broken || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw std::runtime_error("ffmpeg could not write " + v.file + " (exit " + std::to_string(WIFEXITED(status) ? WEXITSTATUS(status) : -1) + ")");
+  const Image first = frame();
+  Mp4Writer mp4(v.file, first.width, first.height);
+  for (bool more = mp4.send(first); more && episode.step();) more = mp4.send(frame());
+  mp4.finish();
   const EpisodeResult result = episode.finish();
-  if (v.trajectory) {
-    std::ifstream in(*v.trajectory, std::ios::binary);
-    if (!in) throw lisn::Error("--trajectory " + *v.trajectory + ": cannot read it");
-    std::ostringstream text;
-    text << in.rdbuf();
-    const std::string file = text.str();
-    if (file != trajectoryJsonl(result.record))
-      throw lisn::Error("--trajectory " + *v.trajectory + " is not this episode's (another method, seed, repeat or backend): " +
-                        v.file + " shows the rules' run of it");
+  std::printf("%s: %zu frames (%dx%d, %s view), %.1f s of %s %s scenario %d repeat %d, run again on the rules: %s\n", v.file.c_str(),
+              mp4.frames(), first.width, first.height, v.view.c_str(), result.sim_time_s, task.name.c_str(), method.c_str(), scenario,
+              repeat, result.end_reason.c_str());
+  return 0;
+}
+
+// lisn_bench names a trajectory <task>_<method>_s<K>_r<R>.jsonl; the task and the scenario of
+// one so named, when the command line does not give them.
+std::pair<std::string, int> episodeOfTrajectoryName(const std::filesystem::path& file) {
+  const std::string stem = file.stem().string();
+  const auto r = stem.rfind("_r"), s = stem.rfind("_s", r);
+  const auto digits = [](const std::string& t) {
+    return !t.empty() && t.size() < 9 && std::all_of(t.begin(), t.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+  };
+  if (r != std::string::npos && s != std::string::npos && digits(stem.substr(r + 2)) && digits(stem.substr(s + 2, r - s - 2))) {
+    const std::string task_method = stem.substr(0, s);
+    std::string best;  // the longest method name that ends it: vlm_social_nav, not a shorter one
+    for (const std::string& m : lisn::MethodRegistry::global().names())
+      if (task_method.size() > m.size() + 1 && task_method.ends_with("_" + m) && m.size() > best.size()) best = m;
+    if (!best.empty()) return {task_method.substr(0, task_method.size() - best.size() - 1), std::stoi(stem.substr(s + 2, r - s - 2))};
   }
-  std::printf("%s: %zu frames (%s, %s view), %.1f s of %s %s scenario %d repeat %d: %s\n", v.file.c_str(), frames, size.c_str(),
-              v.view.c_str(), result.sim_time_s, task.name.c_str(), v.method.c_str(), scenario, v.repeat, result.end_reason.c_str());
+  throw lisn::Error("--trajectory " + file.string() + ": the name is not lisn_bench's <task>_<method>_s<K>_r<R>.jsonl: give --task and --scenario");
+}
+
+// The episode as its trajectory file has it: any method, any backend (a VLM run too).
+int videoOfTrajectory(std::optional<std::string> task_name, std::optional<int> scenario, const VideoRequest& v) {
+  using namespace lisn::sim;
+  if (v.method || v.repeat || v.seed || v.max_time)
+    throw lisn::Error("--trajectory draws the episode in the file: --method, --repeat, --seed and --max-time choose a run to run again, "
+                      "and do not go with it");
+  checkVideoRequest(v);
+  const std::filesystem::path file = *v.trajectory;
+  const lisn::EpisodeRecord record = readTrajectoryJsonl(file);
+  if (!task_name || !scenario) {
+    const auto [named_task, named_scenario] = episodeOfTrajectoryName(file);
+    if (!task_name) task_name = named_task;
+    if (!scenario) scenario = named_scenario;
+  }
+  const Task task = findTask(*task_name);
+  if (*scenario < 1 || *scenario > static_cast<int>(task.scenarios.size()))
+    throw lisn::Error("--scenario " + std::to_string(*scenario) + ": task '" + task.name + "' has scenarios 1.." + std::to_string(task.scenarios.size()));
+  const Scenario& sc = task.scenarios[static_cast<std::size_t>(*scenario - 1)];
+  World world(task.scene, record.robot.front(), sc.pedestrians, WorldConfig{}, 0);
+  const Renderer renderer(task.scene);
+  const auto place = [&](std::size_t k) {
+    try {
+      world.placeAt(record, k);
+    } catch (const lisn::Error& e) {
+      throw lisn::Error("--trajectory " + file.string() + " is not an episode of " + task.name + " scenario " + std::to_string(*scenario) +
+                        ": " + e.what());
+    }
+  };
+  if (record.objects.empty() && !task.scene.dynamic_objects.empty())
+    std::fprintf(stderr, "lisn_render: note: %s has no poses of the moving objects (a file written before they were recorded): they are "
+                 "drawn where they start\n", file.string().c_str());
+  std::vector<lisn::Vec2> path;
+  place(0);
+  path.push_back(record.robot[0].position);
+  const Image first = videoFrame(renderer, world, v.view, path);
+  Mp4Writer mp4(v.file, first.width, first.height);
+  bool more = mp4.send(first);
+  for (std::size_t k = 1; more && k < record.t.size(); ++k) {
+    place(k);
+    path.push_back(record.robot[k].position);
+    more = mp4.send(videoFrame(renderer, world, v.view, path));
+  }
+  mp4.finish();
+  std::printf("%s: %zu frames (%dx%d, %s view), %.1f s of %s scenario %d, drawn from %s\n", v.file.c_str(), mp4.frames(), first.width,
+              first.height, v.view.c_str(), record.t.back(), task.name.c_str(), *scenario, file.string().c_str());
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string task_name = "follow_doctor", out = ".";
-  int scenario = 1;
+  std::optional<std::string> task_given;
+  std::optional<int> scenario_given;
+  std::string out = ".";
   double time_s = 0.0;
   bool all = false;
   std::optional<VideoRequest> video_request;
@@ -216,8 +332,8 @@ int main(int argc, char** argv) {
         std::fputs(kHelp, stdout);
         return 0;
       }
-      if (a == "--task") task_name = value();
-      else if (a == "--scenario") scenario = number([](const std::string& v, std::size_t* n) { return std::stoi(v, n); });
+      if (a == "--task") task_given = value();
+      else if (a == "--scenario") scenario_given = number([](const std::string& v, std::size_t* n) { return std::stoi(v, n); });
       else if (a == "--out") out = value();
       else if (a == "--time") time_s = number([](const std::string& v, std::size_t* n) { return std::stod(v, n); });
       else if (a == "--all") all = true;
@@ -237,7 +353,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    if (video_request) return video(task_name, scenario, *video_request);
+    const std::string task_name = task_given.value_or("follow_doctor");
+    const int scenario = scenario_given.value_or(1);
+    if (video_request && video_request->trajectory) return videoOfTrajectory(task_given, scenario_given, *video_request);
+    if (video_request) return videoOfRun(task_name, scenario, *video_request);
     if (all) {
       for (const char* name : lisn::sim::kLisnTasks) render(lisn::sim::findTask(name), 0, time_s, out);
     } else {

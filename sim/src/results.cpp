@@ -11,6 +11,7 @@
 #include "lisn/sim/plots.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -136,20 +137,90 @@ void writeEpisodeFiles(const fs::path& dir, const BenchOptions& o, const BenchJo
   }
 }
 
-std::vector<Vec2> plottedPathFromFile(const fs::path& trajectory) {
-  std::ifstream in(trajectory);
-  if (!in) throw std::runtime_error("cannot read " + trajectory.string() + " (an episode of the resumed run)");
-  std::vector<Vec2> out;
+EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw UsageError("cannot read " + file.string());
+  EpisodeRecord rec;
   std::string line;
   for (std::size_t k = 0; std::getline(in, line); ++k) {
-    if (k % 3 != 0) continue;
+    const std::string where = file.string() + ":" + std::to_string(k + 1) + ": ";
+    Json j;
     try {
-      const Json j = parseBounded(line);
-      out.emplace_back(j.at("x").get<double>(), j.at("y").get<double>());
+      j = parseBounded(line);
     } catch (const std::exception& e) {
-      throw std::runtime_error(trajectory.string() + ":" + std::to_string(k + 1) + ": not a trajectory line: " + e.what());
+      throw UsageError(where + "not JSON: " + clippedForNote(e.what(), 200));
+    }
+    const auto number = [&](const Json& v, const std::string& what) {
+      // Metres, radians, seconds: beyond ±1e9 no episode goes, and ×1000 stays finite.
+      if (!v.is_number() || !(std::abs(v.get<double>()) <= 1e9))
+        throw UsageError(where + what + ": expected a number within ±1e9, not " + clippedForNote(v.dump(), 60));
+      return v.get<double>();
+    };
+    const auto field = [&](const char* key) -> const Json& {
+      if (!j.is_object() || !j.contains(key)) throw UsageError(where + "not a trajectory line: no \"" + key + "\"");
+      return j[key];
+    };
+    const auto xy = [&](const Json& v, std::size_t n, const std::string& what) {
+      if (!v.is_array() || v.size() != n) throw UsageError(where + what + ": expected [x, y" + (n == 3 ? ", yaw" : "") + "]");
+      std::array<double, 3> out{};
+      for (std::size_t i = 0; i < n; ++i) out[i] = number(v[i], what);
+      return out;
+    };
+    rec.t.push_back(number(field("t"), "/t"));
+    if (k > 0 && !(rec.t[k] > rec.t[k - 1]))  // the record's promise: one sample a time, in order
+      throw UsageError(where + "/t: " + clippedForNote(j["t"].dump(), 30) + " is not after the line before's");
+    rec.robot.push_back({Vec2(number(field("x"), "/x"), number(field("y"), "/y")), number(field("yaw"), "/yaw")});
+    rec.linear_velocity.push_back(number(field("v"), "/v"));
+    const Json& people = field("people");
+    if (!people.is_object()) throw UsageError(where + "/people: expected an object of name: [x, y]");
+    if (k > 0 && people.size() != rec.people.size())
+      throw UsageError(where + "/people: " + std::to_string(people.size()) + " people, the first line has " + std::to_string(rec.people.size()));
+    for (const auto& [name, value] : people.items()) {
+      if (k == 0) rec.people.push_back({static_cast<int>(rec.people.size()) + 1, name, "", 0.0, {}});
+      const auto track = std::find_if(rec.people.begin(), rec.people.end(), [&](const PersonTrack& p) { return p.name == name; });
+      if (track == rec.people.end()) throw UsageError(where + "/people/" + name + ": not on the first line");
+      const auto p = xy(value, 2, "/people/" + name);
+      track->positions.emplace_back(p[0], p[1]);
+    }
+    const bool has_objects = j.contains("objects");
+    if (k > 0 && has_objects != !rec.objects.empty()) throw UsageError(where + "/objects: on some lines and not on others");
+    if (has_objects) {
+      const Json& objects = j["objects"];
+      if (!objects.is_object()) throw UsageError(where + "/objects: expected an object of name: [x, y, yaw]");
+      if (k > 0 && objects.size() != rec.objects.size()) throw UsageError(where + "/objects: not the first line's objects");
+      for (const auto& [name, value] : objects.items()) {
+        if (k == 0) rec.objects.push_back({1001 + static_cast<int>(rec.objects.size()), name, {}});
+        const auto track = std::find_if(rec.objects.begin(), rec.objects.end(), [&](const ObjectTrack& o) { return o.name == name; });
+        if (track == rec.objects.end()) throw UsageError(where + "/objects/" + name + ": not on the first line");
+        const auto p = xy(value, 3, "/objects/" + name);
+        track->poses.push_back({Vec2(p[0], p[1]), p[2]});
+      }
+    }
+    if (j.contains("collisions")) {
+      const Json& hits = j["collisions"];
+      if (!hits.is_array()) throw UsageError(where + "/collisions: expected an array");
+      for (const Json& c : hits) {
+        if (!c.is_object() || !c.contains("t") || !c.contains("kind") || !c["kind"].is_string() || !c.contains("other") || !c["other"].is_string())
+          throw UsageError(where + "/collisions: expected {\"t\", \"kind\", \"other\"}");
+        CollisionEvent e;
+        e.t = number(c["t"], "/collisions/t");
+        if (c["kind"] != "person" && c["kind"] != "obstacle")
+          throw UsageError(where + "/collisions/kind: expected \"person\" or \"obstacle\", not " + clippedForNote(c["kind"].dump(), 60));
+        e.kind = c["kind"] == "person" ? CollisionEvent::Kind::kPerson : CollisionEvent::Kind::kObstacle;
+        e.other_name = c["other"].get<std::string>();
+        rec.collisions.push_back(e);
+      }
     }
   }
+  if (rec.t.empty()) throw UsageError(file.string() + ": no sample");
+  return rec;
+}
+
+std::vector<Vec2> plottedPathFromFile(const fs::path& trajectory) {
+  if (!fs::exists(trajectory)) throw std::runtime_error("cannot read " + trajectory.string() + " (an episode of the resumed run)");
+  const EpisodeRecord rec = readTrajectoryJsonl(trajectory);
+  std::vector<Vec2> out;
+  for (std::size_t k = 0; k < rec.robot.size(); k += 3) out.push_back(rec.robot[k].position);
   return out;
 }
 

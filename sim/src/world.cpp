@@ -225,6 +225,51 @@ void World::setCommand(double linear, double angular) {
 }
 
 void World::step() { impl_->step(); }
+
+void World::placeAt(const EpisodeRecord& record, std::size_t k) {
+  Impl& w = *impl_;
+  if (k >= record.t.size() || record.robot.size() != record.t.size())
+    throw Error("placeAt: sample " + std::to_string(k) + " of a record of " + std::to_string(record.t.size()) + " samples");
+  if (record.people.size() != w.pedestrians.size())
+    throw Error("placeAt: the record tracks " + std::to_string(record.people.size()) + " people, the world has " +
+                std::to_string(w.pedestrians.size()) + " (a record of another scenario?)");
+  const Pose2& robot = record.robot[k];
+  w.robot_body->SetTransform(detail::toB2(robot.position), static_cast<float>(robot.yaw));
+  const double v = k < record.linear_velocity.size() ? record.linear_velocity[k] : 0.0;
+  w.robot_body->SetLinearVelocity(detail::toB2(v * robot.heading()));
+  w.robot_body->SetAngularVelocity(0.0f);
+  w.linear = v;
+  w.angular = 0.0;
+  for (const PersonTrack& track : record.people) {
+    const auto it = std::find_if(w.pedestrians.begin(), w.pedestrians.end(),
+                                 [&](const PedestrianState& p) { return p.spec->name == track.name; });
+    if (it == w.pedestrians.end()) throw Error("placeAt: the record tracks '" + track.name + "', who is not in this world's scenario");
+    if (track.positions.size() != record.t.size()) throw Error("placeAt: the track of '" + track.name + "' is not one position a sample");
+    PedestrianState& p = *it;
+    p.position = track.positions[k];
+    // Facing the way it walks: towards the next sample, or from the previous one at the end.
+    Vec2 step = Vec2::Zero();
+    if (k + 1 < track.positions.size()) step = track.positions[k + 1] - track.positions[k];
+    else if (k > 0) step = track.positions[k] - track.positions[k - 1];
+    const double dt = k + 1 < record.t.size() ? record.t[k + 1] - record.t[k] : k > 0 ? record.t[k] - record.t[k - 1] : 0.0;
+    if (step.norm() > 1e-3) p.yaw = std::atan2(step.y(), step.x());
+    p.velocity = dt > 0.0 ? Vec2(step / dt) : Vec2::Zero();
+    b2Body* body = w.pedestrian_bodies[static_cast<std::size_t>(it - w.pedestrians.begin())];
+    body->SetTransform(detail::toB2(p.position), 0.0f);
+    body->SetLinearVelocity(detail::toB2(p.velocity));
+  }
+  for (const ObjectTrack& track : record.objects) {
+    const auto it = std::find_if(w.objects.begin(), w.objects.end(), [&](const DynamicObjectState& o) { return o.spec->name == track.name; });
+    if (it == w.objects.end()) throw Error("placeAt: the record tracks the object '" + track.name + "', which this scene does not move");
+    if (track.poses.size() != record.t.size()) throw Error("placeAt: the track of '" + track.name + "' is not one pose a sample");
+    it->pose = track.poses[k];
+    b2Body* body = w.object_bodies[static_cast<std::size_t>(it - w.objects.begin())];
+    body->SetTransform(detail::toB2(it->pose.position), static_cast<float>(it->pose.yaw));
+    body->SetLinearVelocity(b2Vec2(0.0f, 0.0f));
+  }
+  w.time_s = record.t[k];
+  w.static_scan.valid = false;  // the robot moved: the next scan casts every beam
+}
 double World::time() const { return impl_->time_s; }
 RobotState World::robot() const { return impl_->robotState(); }
 std::span<const PedestrianState> World::pedestrians() const { return impl_->pedestrians; }

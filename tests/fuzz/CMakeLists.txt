@@ -7,7 +7,7 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
                       "cmake --preset fuzz")
 endif()
 
-foreach(target scene task reply scanners tools recording merge)
+foreach(target scene task reply scanners tools recording merge trajectory)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_link_libraries(fuzz_${target} PRIVATE lisn::sim nlohmann_json::nlohmann_json)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

@@ -7,7 +7,7 @@
 #   tests/fuzz/run.sh BUILD_DIR SECONDS [TARGET...]      e.g. tests/fuzz/run.sh build/fuzz 30 reply
 set -euo pipefail
 if [[ $# -lt 2 ]]; then
-  echo "usage: $0 BUILD_DIR SECONDS [TARGET...]  (targets: scene task reply scanners tools recording merge)" >&2
+  echo "usage: $0 BUILD_DIR SECONDS [TARGET...]  (targets: scene task reply scanners tools recording merge trajectory)" >&2
   exit 2
 fi
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -15,7 +15,7 @@ build="$(cd "$1" && pwd)"
 seconds="$2"
 shift 2
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(scene task reply scanners tools recording merge)
+[[ ${#targets[@]} -gt 0 ]] || targets=(scene task reply scanners tools recording merge trajectory)
 
 # The shipped tasks and scenes, whatever tasksDir() would find from this build.
 export LISN_TASKS_DIR="$here/../../tasks"

@@ -104,6 +104,15 @@ class World {
   void setCommand(double linear, double angular);
   /// Advances one physics step.
   void step();
+  /// A replay: puts the robot, every pedestrian and every dynamic object where sample k of a
+  /// recorded episode has them (matched by name), with its time, and steps nothing, so no
+  /// contact is recorded. The robot turns to the recorded yaw and moves at the recorded speed;
+  /// a pedestrian, whose heading is not recorded, faces the way it walks between the samples
+  /// around k (or keeps the heading it had when it stands). A record without the tracks of
+  /// the scene's dynamic objects (one written before they were recorded) leaves them where
+  /// they are. Throws lisn::Error when k is out of range or a track names nobody in the world,
+  /// or a pedestrian of the world has no track: the record of another scenario.
+  void placeAt(const EpisodeRecord& record, std::size_t k);
 
   [[nodiscard]] double time() const;
   /// Odometry: the pose and the velocity actually achieved.
