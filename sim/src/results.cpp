@@ -175,7 +175,9 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
     if (!people.is_object()) throw UsageError(where + "/people: expected an object of name: [x, y]");
     if (k > 0 && people.size() != rec.people.size())
       throw UsageError(where + "/people: " + std::to_string(people.size()) + " people, the first line has " + std::to_string(rec.people.size()));
-    for (const auto& [name, value] : people.items()) {
+    for (const auto& item : people.items()) {  // not a structured binding: clang 14 cannot capture one
+      const std::string& name = item.key();
+      const Json& value = item.value();
       if (k == 0) rec.people.push_back({static_cast<int>(rec.people.size()) + 1, name, "", 0.0, {}});
       const auto track = std::find_if(rec.people.begin(), rec.people.end(), [&](const PersonTrack& p) { return p.name == name; });
       if (track == rec.people.end()) throw UsageError(where + "/people/" + name + ": not on the first line");
@@ -188,7 +190,9 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
       const Json& objects = j["objects"];
       if (!objects.is_object()) throw UsageError(where + "/objects: expected an object of name: [x, y, yaw]");
       if (k > 0 && objects.size() != rec.objects.size()) throw UsageError(where + "/objects: not the first line's objects");
-      for (const auto& [name, value] : objects.items()) {
+      for (const auto& item : objects.items()) {
+        const std::string& name = item.key();
+        const Json& value = item.value();
         if (k == 0) rec.objects.push_back({1001 + static_cast<int>(rec.objects.size()), name, {}});
         const auto track = std::find_if(rec.objects.begin(), rec.objects.end(), [&](const ObjectTrack& o) { return o.name == name; });
         if (track == rec.objects.end()) throw UsageError(where + "/objects/" + name + ": not on the first line");
