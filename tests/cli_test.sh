@@ -102,7 +102,7 @@ check "--resume: a task wholly resumed is in Table II" bash -c "'$bench' --task 
 
 # --resume finishes the interrupted run: the same bytes as a run never interrupted.
 "$bench" --task public_area --method all --jobs 1 --out "$tmp/int_TERM" --resume >"$tmp/resume.out" 2>&1
-check "--resume says what it kept" grep -q -- "--resume: [0-9]* episodes already finished" "$tmp/resume.out"
+check "--resume says what it kept" grep -q -- "--resume: [0-9]* episodes\? already finished" "$tmp/resume.out"  # "1 episode" when the machine is slow (a sanitizer)
 "$bench" --task public_area --method all --jobs 2 --out "$tmp/whole" >/dev/null 2>&1
 check "--resume: results.json identical to an uninterrupted run" cmp -s "$tmp/int_TERM/results.json" "$tmp/whole/results.json"
 check "--resume: trajectories identical to an uninterrupted run" diff -rq "$tmp/int_TERM/trajectories" "$tmp/whole/trajectories"
@@ -149,6 +149,9 @@ expect_exit 2 "lack a field the summary needs" merge "$tmp/s1" "$tmp/nosuccess" 
 mkdir -p "$tmp/norepeat"; sed -e 's/"repeat": [0-9]*,//' "$tmp/s2/results.json" > "$tmp/norepeat/results.json"
 expect_exit 2 "/episodes/0/repeat: expected an integer" merge "$tmp/s1" "$tmp/norepeat" --out "$tmp/bad4"
 check "a refused merge writes no results.json" test ! -e "$tmp/bad4/results.json"
+mkdir -p "$tmp/notasks"; sed -e 's/"tasks": \[/"task_list": [/' "$tmp/s2/results.json" > "$tmp/notasks/results.json"
+expect_exit 2 "notasks/results.json: /config/tasks: expected an array of task names" merge "$tmp/notasks" "$tmp/s1" --out "$tmp/bad5"
+check "a merge refused for its configuration writes nothing" test ! -e "$tmp/bad5"
 # lisn_bench report reads what it is given as it would a task file: which file, where, what.
 expect_exit 2 "norepeat/results.json: /episodes/0/repeat: expected an integer" report "$tmp/norepeat"
 cp -r "$tmp/j1" "$tmp/damaged"; first=$(ls "$tmp/damaged/trajectories/"*_r0.jsonl | head -n 1)

@@ -14,9 +14,10 @@ if [ -z "$browser" ]; then echo "skipped: no chromium (tools/install-deps.sh ins
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 fails=0
-"$bench" --task follow_doctor --task forklift_hurry --method all --scenario 1 --repeats 1 --views --jobs 2 --out "$tmp/run" \
+"$bench" --task follow_doctor --task forklift_hurry --task forklift_careful --method all --scenario 1 --repeats 1 --views --jobs 2 --out "$tmp/run" \
   >"$tmp/bench.log" 2>&1 || { echo "FAIL: lisn_bench"; cat "$tmp/bench.log"; exit 1; }
-for probe in "forklift_hurry_modulator_s1_r0 7.3" "follow_doctor_vlm_nav_s1_r0 23.45" "follow_doctor_modulator_s1_r0 0"; do
+for probe in "forklift_hurry_modulator_s1_r0 7.3" "follow_doctor_vlm_nav_s1_r0 23.45" "follow_doctor_modulator_s1_r0 0" \
+             "forklift_careful_sfm_s1_r0 40"; do
   set -- $probe
   episode="$1" t="$2"
   "$browser" --headless=new --no-sandbox --disable-gpu --no-first-run --disable-extensions --virtual-time-budget=20000 \
@@ -61,6 +62,22 @@ for s in results["summary"]:
     pl = s["path_length_m"]
     if pl["n"] and not r["cells"]["path_length_m"].startswith("%.1f" % pl["mean"]):
         problems.append("Table II %s %s path length shows %s, results.json has %s" % (s["task"], s["method"], r["cells"]["path_length_m"], pl["mean"]))
+# The plots: one value a sample; the region score so far ends at the episode's region score
+# (both from the metrics' code; the page's from the file's millimetres), where the task scores
+# regions; a follow task plots the distance to its subject.
+row = next(e for e in results["episodes"] if "%s_%s_s%d_r%d" % (e["task"], e["method"], e["scenario"], e["repeat"]) == episode)
+plots = {p["name"]: p for p in out["plots"]}
+for p in out["plots"]:
+    if p["n"] != len(samples):
+        problems.append("the plot '%s' has %d values, the trajectory %d samples" % (p["name"], p["n"], len(samples)))
+if row.get("region_score") is not None:
+    p = plots.get("region score so far")
+    if p is None or abs(p["last"] - row["region_score"]) > 1e-9:
+        problems.append("region score so far ends at %s, results.json has %s" % (p and p["last"], row["region_score"]))
+elif "region score so far" in plots:
+    problems.append("a region score plotted for a task without region rules")
+if episode.startswith("follow_doctor") and not any(n.startswith("distance to ") for n in plots):
+    problems.append("no distance-to-subject plot for a follow task")
 if out["episodes"] != len(results["episodes"]):
     problems.append("%d episodes listed, results.json has %d" % (out["episodes"], len(results["episodes"])))
 events = sum(1 for _ in open("%s/trajectories/%s.slow_loop.jsonl" % (run, episode)))

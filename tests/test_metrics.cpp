@@ -131,6 +131,45 @@ TEST_CASE("region score: one 2 s violation with the hospital constants scores 92
   }
 }
 
+TEST_CASE("the region score over time is the score of the episode cut at each sample", "[core][metrics]") {
+  // The same 2 s visit to Patient Room 1 (samples 10–29) and a 0.5 s one (40–44), hospital
+  // constants. By hand: 100 before the first visit; on its first sample −3 (0.1 s cut there
+  // counts 0.1 s: −3 − 0.25 = −3.25 → 96.75); at its end −8 (92); after the second, the mean
+  // of −8 and −4.25.
+  auto r = still(51, 0.1);
+  for (std::size_t i = 10; i < 30; ++i) r.robot[i].position = Vec2(3, 0);
+  for (std::size_t i = 40; i < 45; ++i) r.robot[i].position = Vec2(3, 0);
+  ScoringSpec hospital;
+  hospital.regions.push_back({.region = "patient", .vp = -1, .pw = 3, .time_multiplier_per_s = 2.5, .max_penalty = -100});
+  hospital.regions.push_back({.region = "Lobby", .vp = -5, .pw = 3, .time_multiplier_per_s = 0.25, .max_penalty = -100});
+  const std::vector<double> over_time = lisn::regionScoreOverTime(r, kRooms, hospital);
+  REQUIRE(over_time.size() == r.t.size());
+  CHECK(over_time[9] == 100.0);
+  CHECK_THAT(over_time[10], WithinAbs(96.75, 1e-9));
+  CHECK_THAT(over_time[29], WithinAbs(92.0, 1e-9));
+  CHECK_THAT(over_time[39], WithinAbs(92.0, 1e-9));
+  CHECK_THAT(over_time[50], WithinAbs(100 + (-8 - 4.25) / 2, 1e-9));
+  // An independent route: evaluateEpisode on the record cut after each sample, bit for bit,
+  // also with uneven sample times.
+  for (double jitter : {0.0, 0.013}) {
+    EpisodeRecord rec = r;
+    for (std::size_t i = 0; i < rec.t.size(); ++i) rec.t[i] = 0.1 * static_cast<double>(i) + (i % 3 == 1 ? jitter : 0.0);
+    const std::vector<double> scores = lisn::regionScoreOverTime(rec, kRooms, hospital);
+    for (std::size_t k = 0; k < rec.t.size(); ++k) {
+      EpisodeRecord cut;
+      cut.t.assign(rec.t.begin(), rec.t.begin() + static_cast<long>(k) + 1);
+      cut.robot.assign(rec.robot.begin(), rec.robot.begin() + static_cast<long>(k) + 1);
+      cut.linear_velocity.assign(rec.linear_velocity.begin(), rec.linear_velocity.begin() + static_cast<long>(k) + 1);
+      INFO("jitter " << jitter << ", cut after sample " << k);
+      CHECK(scores[k] == *lisn::evaluateEpisode(cut, kRooms, hospital, {}).region_score);
+    }
+  }
+  CHECK(lisn::regionScoreOverTime(r, kRooms, {}).empty());
+  ScoringSpec nowhere;
+  nowhere.regions.push_back({.region = "Morgue"});
+  CHECK_THROWS_WITH(lisn::regionScoreOverTime(r, kRooms, nowhere), Contains("names region 'Morgue'"));
+}
+
 TEST_CASE("success predicates: goal, forbidden regions, follow, timeout", "[core][metrics]") {
   // The robot drives along x at 1 m/s for 10 s, sampled at 10 Hz.
   EpisodeRecord r;

@@ -564,8 +564,15 @@ TEST_CASE("a world placed at a recorded sample renders what the stepped world re
   const auto it = std::find_if(placed.pedestrians().begin(), placed.pedestrians().end(), [&](const auto& p) { return p.spec->name == walker.name; });
   REQUIRE(it != placed.pedestrians().end());
   CHECK_THAT(it->yaw, WithinAbs(std::atan2(step.y(), step.x()), 1e-12));
-  // The record of another scenario is refused, naming who is missing.
+  // The record of another scenario is refused: other people, or the same number with a name
+  // this one lacks, or an object the scene does not move.
   World other(task.scene, {Vec2(0, 0), 0.0}, std::span(specs).first(specs.size() - 1), WorldConfig{}, 1);
   CHECK_THROWS_WITH(other.placeAt(rec, 0), Catch::Matchers::Contains("a record of another scenario"));
+  lisn::EpisodeRecord renamed = rec;
+  renamed.people.back().name = "Visitor_9";
+  CHECK_THROWS_WITH(placed.placeAt(renamed, 0), Catch::Matchers::Contains("'Visitor_9', who is not in this world's scenario"));
+  renamed = rec;
+  renamed.objects[0].name = "forklift_9";
+  CHECK_THROWS_WITH(placed.placeAt(renamed, 0), Catch::Matchers::Contains("'forklift_9', which this scene does not move"));
   CHECK_THROWS_WITH(placed.placeAt(rec, rec.t.size()), Catch::Matchers::Contains("sample " + std::to_string(rec.t.size())));
 }

@@ -58,6 +58,15 @@ refused "give --task and --scenario" --trajectory "$tmp/renamed.jsonl"
 refused "do not go with it" --trajectory "$traj" --method vlm_nav
 printf '{"t": 0}\n' > "$tmp/forklift_hurry_modulator_s1_r0.jsonl"
 refused "forklift_hurry_modulator_s1_r0.jsonl:1: not a trajectory line" --trajectory "$tmp/forklift_hurry_modulator_s1_r0.jsonl"
+# ffmpeg failing on the way (a directory that does not exist): exit 3 and ffmpeg's failure
+# said, not a SIGPIPE; a video already at the path is kept as it was.
+"$render" --video "$tmp/nowhere/x.mp4" --task forklift_hurry --max-time 20 >"$tmp/out" 2>&1
+rc=$?
+[ $rc -eq 3 ] && grep -q "ffmpeg could not write" "$tmp/out" && echo "ok: ffmpeg's failure is reported (exit 3)" || fail "ffmpeg failing: rc $rc, $(cat "$tmp/out")"
+cp "$tmp/top.mp4" "$tmp/kept.mp4"
+"$render" --video "$tmp/kept.mp4" --trajectory "$tmp/forklift_hurry_modulator_s1_r0.jsonl" >/dev/null 2>&1
+cmp -s "$tmp/top.mp4" "$tmp/kept.mp4" && [ ! -e "$tmp/kept.mp4.part" ] && echo "ok: a refused video leaves the file at its path as it was" ||
+  fail "a refused video changed the file at its path"
 PATH=/nonexistent "$render" --video "$tmp/none.mp4" >"$tmp/out" 2>&1
 rc=$?
 [ $rc -eq 2 ] && grep -q "needs ffmpeg on the PATH" "$tmp/out" && [ ! -e "$tmp/none.mp4" ] && echo "ok: without ffmpeg, a clear error" ||

@@ -18,18 +18,18 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <optional>
-#include <cctype>
-#include <utility>
-#include <new>
+#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -114,63 +114,85 @@ bool onPath(const std::string& program) {
 }
 
 // ffmpeg reading raw RGB frames of one size on its stdin, writing an H.264 MP4 at 10 frames a
-// second (the record rate: a frame per trajectory sample).
+// second (the record rate: a frame per trajectory sample). It writes FILE.part and renames it
+// to FILE once ffmpeg has finished well: a failure on the way leaves FILE as it was (a video
+// of an earlier run, or nothing) and no half-written one.
 class Mp4Writer {
  public:
-  Mp4Writer(std::string file, int width, int height) : file_(std::move(file)) {
+  Mp4Writer(std::string file, int width, int height) : file_(std::move(file)), part_(file_ + ".part") {
     const std::string size = std::to_string(width) + "x" + std::to_string(height);
     int fds[2];
-    if (pipe(fds) != 0) throw std::runtime_error("cannot make a pipe to ffmpeg");
+    if (pipe(fds) != 0) throw std::runtime_error(std::string("cannot make a pipe to ffmpeg: ") + std::strerror(errno));
     pid_ = fork();
+    if (pid_ < 0) {
+      const int err = errno;
+      close(fds[0]);
+      close(fds[1]);
+      throw std::runtime_error(std::string("cannot start ffmpeg: ") + std::strerror(err));
+    }
     if (pid_ == 0) {
+      signal(SIGPIPE, SIG_DFL);  // ignored in lisn_render; an exec'd program keeps an ignored signal ignored
       dup2(fds[0], 0);
+      close(fds[0]);
       close(fds[1]);
       // H.264 in yuv420p needs an even width and height: padded by one pixel when odd.
       execlp("ffmpeg", "ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size.c_str(), "-r", "10", "-i",
-             "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart",
-             file_.c_str(), static_cast<char*>(nullptr));
+             "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4",
+             part_.c_str(), static_cast<char*>(nullptr));
       _exit(127);
     }
     close(fds[0]);
     out_ = fdopen(fds[1], "wb");
+    if (!out_) {
+      const int err = errno;
+      close(fds[1]);
+      reap();
+      throw std::runtime_error(std::string("cannot write to ffmpeg: ") + std::strerror(err));
+    }
   }
   Mp4Writer(const Mp4Writer&) = delete;
   Mp4Writer& operator=(const Mp4Writer&) = delete;
-  ~Mp4Writer() {  // abandoned (an error on the way): no half-written file is left
+  ~Mp4Writer() {  // abandoned (an error on the way)
     if (!out_) return;
     std::fclose(out_);
     kill(pid_, SIGTERM);
-    waitpid(pid_, nullptr, 0);
-    std::remove(file_.c_str());
+    reap();
   }
 
-  /// False once ffmpeg stopped reading (it failed: finish() says so).
+  /// False once ffmpeg stopped reading (it failed: finish() says so). SIGPIPE is ignored (main),
+  /// so a write to an ffmpeg that died fails here instead of killing lisn_render.
   bool send(const lisn::sim::Image& img) {
     if (!broken_ && std::fwrite(img.rgb.data(), 1, img.rgb.size(), out_) != img.rgb.size()) broken_ = true;
     if (!broken_) ++frames_;
     return !broken_;
   }
   void finish() {
-    if (finish(std::nothrow)) return;
-    std::remove(file_.c_str());
-    throw std::runtime_error("ffmpeg could not write " + file_ + (status_ >= 0 ? " (exit " + std::to_string(status_) + ")" : ""));
+    if (std::fclose(out_) != 0) broken_ = true;
+    out_ = nullptr;
+    const int status = reap();
+    std::error_code ec;
+    if (!broken_ && status == 0) {
+      std::filesystem::rename(part_, file_, ec);
+      if (!ec) return;
+    }
+    std::filesystem::remove(part_, ec);
+    throw std::runtime_error("ffmpeg could not write " + file_ + (status > 0 ? " (exit " + std::to_string(status) + ")" : "") +
+                             (broken_ ? " (it stopped reading frames)" : ""));
   }
   [[nodiscard]] std::size_t frames() const { return frames_; }
 
  private:
-  bool finish(std::nothrow_t) {
-    std::fclose(out_);
-    out_ = nullptr;
+  int reap() {  // waits for ffmpeg; its exit code, or −1; removes what it left when that is not 0
     int status = 0;
-    waitpid(pid_, &status, 0);
-    status_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    return !broken_ && status_ == 0;
+    const int code = waitpid(pid_, &status, 0) == pid_ && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::error_code ec;
+    if (code != 0) std::filesystem::remove(part_, ec);
+    return code;
   }
-  std::string file_;
+  std::string file_, part_;
   pid_t pid_ = -1;
   std::FILE* out_ = nullptr;
   bool broken_ = false;
-  int status_ = -1;
   std::size_t frames_ = 0;
 };
 
@@ -301,6 +323,7 @@ int videoOfTrajectory(std::optional<std::string> task_name, std::optional<int> s
 }  // namespace
 
 int main(int argc, char** argv) {
+  signal(SIGPIPE, SIG_IGN);  // ffmpeg dying mid-video is an error to report (Mp4Writer), not a kill
   std::optional<std::string> task_given;
   std::optional<int> scenario_given;
   std::string out = ".";

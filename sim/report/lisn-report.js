@@ -294,14 +294,19 @@ window.LISN = (function () {
     if (S.series && S.series.base === S.base) return S.series;
     const d = S.data, subject = subjectName(), forbidden = S.scene.regions.filter((r) => r.forbidden);
     const dist = subject ? d.people[subject].map((p, k) => Math.hypot(p[0] - d.robot[k][0], p[1] - d.robot[k][1])) : null;
-    const inForbidden = d.robot.map((r) => (forbidden.some((g) => inside(g.polygon, r[0], r[1])) ? 1 : 0));
+    // The region score so far (the task's region rules, computed by lisn with the metrics' code);
+    // without region rules, whether the robot is inside a region its success test forbids.
+    const scored = d.region_score && d.region_score.length === d.t.length;
+    const inForbidden = !scored && forbidden.length ? d.robot.map((r) => (forbidden.some((g) => inside(g.polygon, r[0], r[1])) ? 1 : 0)) : null;
     S.series = { base: S.base, plots: [["speed (m/s)", d.v], [subject ? "distance to " + subject + " (m)" : null, dist],
-                                         [forbidden.length ? "inside a forbidden region" : null, forbidden.length ? inForbidden : null]] };
+                                         [scored ? "region score so far" : null, scored ? d.region_score : null],
+                                         [inForbidden ? "inside a forbidden region" : null, inForbidden]] };
     return S.series;
   }
   function plots() {
     const holder = $("plots");
     const ps = series().plots.filter((p) => p[0]);
+    $("plots-note").textContent = S.data.region_score_note || "";
     if (holder.childElementCount !== ps.length) holder.innerHTML = ps.map(() => "<canvas width=300 height=90></canvas>").join("");
     const ts = S.data.t, T = ts.length ? ts[ts.length - 1] || 1 : 1;
     ps.forEach(([name, ys], j) => {
@@ -409,7 +414,9 @@ window.LISN = (function () {
       return { task: tr.dataset.task, method: tr.dataset.method, cells };
     });
     const out = $("lisn-test");
-    out.textContent = JSON.stringify({ ms: Math.round(performance.now()), drawn: S.drawn, table2, episodes: document.querySelectorAll("#episode-list tr[data-i]").length,
+    const plotted = series().plots.filter((p) => p[0]).map(([name, ys]) => ({ name, n: ys.length, last: ys[ys.length - 1] }));
+    out.textContent = JSON.stringify({ ms: Math.round(performance.now()), drawn: S.drawn, table2, plots: plotted,
+                                       episodes: document.querySelectorAll("#episode-list tr[data-i]").length,
                                        events: document.querySelectorAll("#events .event").length, errors: S.errors });
     out.hidden = false;
     document.title = "LISN test ready";

@@ -5,6 +5,7 @@
 #include "json_io.hpp"
 #include "lisn/modulation/tools.hpp"
 #include "lisn/sim/bench.hpp"
+#include "lisn/sim/results.hpp"
 #include "lisn/sim/task_loader.hpp"
 #include "lisn/sim/world.hpp"
 #include "report_assets.hpp"
@@ -14,6 +15,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 namespace lisn::sim {
@@ -90,49 +92,62 @@ Json sceneJson(const Task& task) {
 }
 
 // One episode's replay data: the samples as flat arrays (the page reads them by index), the
-// slow loop's events, the views that exist.
-Json episodeData(const fs::path& dir, const std::string& base) {
+// slow loop's events, the views that exist. The trajectory is read as lisn_render reads it,
+// checked line by line.
+Json episodeData(const fs::path& dir, const std::string& base, const Task* task) {
+  const EpisodeRecord rec = readTrajectoryJsonl(dir / "trajectories" / (base + ".jsonl"));
   Json e;
-  // Columns by name, in the order the file first names them (Json objects keep it).
-  Json t = Json::array(), robot = Json::array(), v = Json::array(), collisions = Json::array();
-  Json people = Json::object(), objects = Json::object();
-  const fs::path trajectory = dir / "trajectories" / (base + ".jsonl");
-  std::istringstream lines(readText(trajectory));
-  std::size_t number = 0;
-  for (std::string line; std::getline(lines, line);) {
-    ++number;
-    if (line.empty()) continue;
-    try {
-      const Json l = parseBounded(line);
-      t.push_back(l.at("t"));
-      robot.push_back({l.at("x"), l.at("y"), l.at("yaw")});
-      v.push_back(l.at("v"));
-      collisions.push_back(l.contains("collisions") ? l.at("collisions") : Json(nullptr));
-      for (const auto& [name, xy] : l.at("people").items()) people[name].push_back(xy);
-      if (l.contains("objects"))
-        for (const auto& [name, pose] : l.at("objects").items()) objects[name].push_back(pose);
-    } catch (const std::exception& err) {  // parse errors and missing keys alike
-      throw UsageError(trajectory.string() + ":" + std::to_string(number) + ": not a trajectory line (expected t, x, y, yaw, v "
-                       "and people): " + clippedForNote(err.what(), 200));
-    }
+  Json robot = Json::array(), people = Json::object(), objects = Json::object();
+  for (const Pose2& p : rec.robot) robot.push_back({p.position.x(), p.position.y(), p.yaw});
+  // People and objects by name, in the order the file names them (Json objects keep it).
+  for (const PersonTrack& p : rec.people) {
+    Json& track = people[p.name] = Json::array();
+    for (const Vec2& xy : p.positions) track.push_back({xy.x(), xy.y()});
   }
-  e["t"] = t;
+  for (const ObjectTrack& o : rec.objects) {
+    Json& track = objects[o.name] = Json::array();
+    for (const Pose2& pose : o.poses) track.push_back({pose.position.x(), pose.position.y(), pose.yaw});
+  }
+  Json collisions(std::vector<Json>(rec.t.size(), nullptr));  // per sample: what was hit there, or null
+  const std::vector<std::size_t> on = collisionSamples(rec);
+  for (std::size_t i = 0; i < on.size(); ++i) {
+    const CollisionEvent& c = rec.collisions[i];
+    if (collisions[on[i]].is_null()) collisions[on[i]] = Json::array();
+    collisions[on[i]].push_back({{"t", c.t}, {"kind", c.kind == CollisionEvent::Kind::kPerson ? "person" : "obstacle"}, {"other", c.other_name}});
+  }
+  e["t"] = rec.t;
   e["robot"] = robot;
-  e["v"] = v;
+  e["v"] = rec.linear_velocity;
   e["collisions"] = collisions;
   e["robot_radius"] = WorldConfig{}.robot.radius;  // lisn_bench's robot
   e["people"] = people;
   e["objects"] = objects;
+  // The region score of the episode so far (empty without region rules), from the file's
+  // millimetres: its last value is results.json's region_score but where rounding moves a
+  // sample across a region's edge.
+  try {
+    e["region_score"] = task ? regionScoreOverTime(rec, task->scene.regions, task->scoring) : std::vector<double>{};
+  } catch (const MetricsError& err) {  // a task file changed since the run: the page says why there is no plot
+    e["region_score"] = std::vector<double>{};
+    e["region_score_note"] = std::string("no region score over time: ") + err.what();
+  }
   Json events = Json::array();
   const fs::path slow = dir / "trajectories" / (base + ".slow_loop.jsonl");
   if (fs::exists(slow)) {
     std::istringstream ev(readText(slow));
-    for (std::string line; std::getline(ev, line);)
-      if (!line.empty()) try {
-          events.push_back(parseBounded(line));
-        } catch (const std::exception& err) {
-          throw UsageError(slow.string() + ": a line is not JSON: " + clippedForNote(err.what(), 200));
-        }
+    std::size_t number = 0;
+    for (std::string line; std::getline(ev, line);) {
+      ++number;
+      if (line.empty()) continue;
+      Json event;
+      try {
+        event = parseBounded(line);
+      } catch (const std::exception& err) {
+        throw UsageError(slow.string() + ":" + std::to_string(number) + ": not JSON: " + clippedForNote(err.what(), 200));
+      }
+      if (!event.is_object()) throw UsageError(slow.string() + ":" + std::to_string(number) + ": expected an object (a modulation event)");
+      events.push_back(std::move(event));
+    }
   }
   e["events"] = events;
   Json views = Json::array();
@@ -216,20 +231,23 @@ ReportSummary writeReport(const fs::path& dir) {
 
   ReportSummary summary;
   Json scenes = Json::object();
+  std::map<std::string, Task> tasks;  // by the name results.json gives
   for (const Json& t : results.at("config").at("tasks")) {
     const std::string name = t.get<std::string>();
     try {
-      const Task task = findTask(name);
+      const Task& task = tasks.emplace(name, findTask(name)).first->second;
       scenes[task.name] = sceneJson(task);
     } catch (const std::exception& e) {  // a task file since moved: its episodes have no scene to draw
       scenes[name] = {{"error", e.what()}};
     }
   }
-  fs::create_directories(dir / "report" / "data", ec);
-  if (ec) throw std::runtime_error("cannot create " + (dir / "report" / "data").string() + ": " + ec.message());
+  // Everything is read and checked before anything is written: a damaged episode leaves the
+  // report that was there as it was.
   Json episodes = Json::array();
+  std::vector<std::pair<std::string, std::string>> replays;  // base name, its script
   for (const Json& row : results.at("episodes")) {
-    const std::string base = row.at("task").get<std::string>() + "_" + row.at("method").get<std::string>() + "_s" +
+    const std::string task_name = row.at("task").get<std::string>();
+    const std::string base = task_name + "_" + row.at("method").get<std::string>() + "_s" +
                              std::to_string(row.at("scenario").get<std::uint64_t>()) + "_r" +
                              std::to_string(row.at("repeat").get<std::uint64_t>());
     Json r = row;
@@ -237,12 +255,16 @@ ReportSummary writeReport(const fs::path& dir) {
     const bool replay = fs::is_regular_file(dir / "trajectories" / (base + ".jsonl"), ec);
     r["replay"] = replay;
     if (replay) {
-      writeFileAtomically(dir / "report" / "data" / (base + ".js"), scriptCall("LISN.loadEpisode", base, episodeData(dir, base)));
+      const auto task = tasks.find(task_name);
+      replays.emplace_back(base, scriptCall("LISN.loadEpisode", base, episodeData(dir, base, task != tasks.end() ? &task->second : nullptr)));
       ++summary.replays;
     }
     episodes.push_back(r);
     ++summary.episodes;
   }
+  fs::create_directories(dir / "report" / "data", ec);
+  if (ec) throw std::runtime_error("cannot create " + (dir / "report" / "data").string() + ": " + ec.message());
+  for (const auto& [base, script] : replays) writeFileAtomically(dir / "report" / "data" / (base + ".js"), script);
   Json index;
   index["config"] = results.at("config");
   index["interrupted"] = results.value("interrupted", false);

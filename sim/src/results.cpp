@@ -71,14 +71,20 @@ double milli(double v) { return std::isfinite(v) ? std::round(v * 1000.0) / 1000
 
 }  // namespace
 
-std::string trajectoryJsonl(const EpisodeRecord& rec) {
-  // Each collision on the first sample at or after it (the last, if it came after that).
-  std::vector<std::vector<const CollisionEvent*>> hits(rec.t.size());
+std::vector<std::size_t> collisionSamples(const EpisodeRecord& rec) {
+  std::vector<std::size_t> out;
+  if (rec.t.empty()) return out;
   for (const CollisionEvent& c : rec.collisions) {
-    if (rec.t.empty()) break;
     const auto at = std::lower_bound(rec.t.begin(), rec.t.end(), c.t - 1e-9);
-    hits[at == rec.t.end() ? rec.t.size() - 1 : static_cast<std::size_t>(at - rec.t.begin())].push_back(&c);
+    out.push_back(at == rec.t.end() ? rec.t.size() - 1 : static_cast<std::size_t>(at - rec.t.begin()));
   }
+  return out;
+}
+
+std::string trajectoryJsonl(const EpisodeRecord& rec) {
+  std::vector<std::vector<const CollisionEvent*>> hits(rec.t.size());
+  const std::vector<std::size_t> on = collisionSamples(rec);
+  for (std::size_t i = 0; i < on.size(); ++i) hits[on[i]].push_back(&rec.collisions[i]);
   std::string out;
   for (std::size_t k = 0; k < rec.t.size(); ++k) {
     Json line{{"t", milli(rec.t[k])}, {"x", milli(rec.robot[k].position.x())}, {"y", milli(rec.robot[k].position.y())},
@@ -137,10 +143,18 @@ void writeEpisodeFiles(const fs::path& dir, const BenchOptions& o, const BenchJo
   }
 }
 
+// A JSON pointer's reference token (RFC 6901): "~" and "/" in a name escaped.
+std::string pointerToken(const std::string& name) {
+  std::string out;
+  for (char c : name) out += c == '~' ? std::string("~0") : c == '/' ? std::string("~1") : std::string(1, c);
+  return out;
+}
+
 EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw UsageError("cannot read " + file.string());
   EpisodeRecord rec;
+  bool with_objects = false;  // whether the first line had "objects" (the scene's moving objects)
   std::string line;
   for (std::size_t k = 0; std::getline(in, line); ++k) {
     const std::string where = file.string() + ":" + std::to_string(k + 1) + ": ";
@@ -150,11 +164,12 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
     } catch (const std::exception& e) {
       throw UsageError(where + "not JSON: " + clippedForNote(e.what(), 200));
     }
+    // Every number as trajectoryJsonl rounds it (what it reads, it writes back unchanged).
     const auto number = [&](const Json& v, const std::string& what) {
       // Metres, radians, seconds: beyond ±1e9 no episode goes, and ×1000 stays finite.
       if (!v.is_number() || !(std::abs(v.get<double>()) <= 1e9))
         throw UsageError(where + what + ": expected a number within ±1e9, not " + clippedForNote(v.dump(), 60));
-      return v.get<double>();
+      return milli(v.get<double>());
     };
     const auto field = [&](const char* key) -> const Json& {
       if (!j.is_object() || !j.contains(key)) throw UsageError(where + "not a trajectory line: no \"" + key + "\"");
@@ -163,11 +178,11 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
     const auto xy = [&](const Json& v, std::size_t n, const std::string& what) {
       if (!v.is_array() || v.size() != n) throw UsageError(where + what + ": expected [x, y" + (n == 3 ? ", yaw" : "") + "]");
       std::array<double, 3> out{};
-      for (std::size_t i = 0; i < n; ++i) out[i] = number(v[i], what);
+      for (std::size_t i = 0; i < n; ++i) out[i] = number(v[i], what + "/" + std::to_string(i));
       return out;
     };
     rec.t.push_back(number(field("t"), "/t"));
-    if (k > 0 && !(rec.t[k] > rec.t[k - 1]))  // the record's promise: one sample a time, in order
+    if (k > 0 && !(rec.t[k] > rec.t[k - 1]))  // the record's promise: one sample a time, in order (to the millisecond)
       throw UsageError(where + "/t: " + clippedForNote(j["t"].dump(), 30) + " is not after the line before's");
     rec.robot.push_back({Vec2(number(field("x"), "/x"), number(field("y"), "/y")), number(field("yaw"), "/yaw")});
     rec.linear_velocity.push_back(number(field("v"), "/v"));
@@ -177,39 +192,41 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
       throw UsageError(where + "/people: " + std::to_string(people.size()) + " people, the first line has " + std::to_string(rec.people.size()));
     for (const auto& item : people.items()) {  // not a structured binding: clang 14 cannot capture one
       const std::string& name = item.key();
-      const Json& value = item.value();
+      const std::string pointer = "/people/" + pointerToken(name);
       if (k == 0) rec.people.push_back({static_cast<int>(rec.people.size()) + 1, name, "", 0.0, {}});
       const auto track = std::find_if(rec.people.begin(), rec.people.end(), [&](const PersonTrack& p) { return p.name == name; });
-      if (track == rec.people.end()) throw UsageError(where + "/people/" + name + ": not on the first line");
-      const auto p = xy(value, 2, "/people/" + name);
+      if (track == rec.people.end()) throw UsageError(where + pointer + ": not on the first line");
+      const auto p = xy(item.value(), 2, pointer);
       track->positions.emplace_back(p[0], p[1]);
     }
-    const bool has_objects = j.contains("objects");
-    if (k > 0 && has_objects != !rec.objects.empty()) throw UsageError(where + "/objects: on some lines and not on others");
-    if (has_objects) {
+    if (k == 0) with_objects = j.contains("objects");
+    if (j.contains("objects") != with_objects) throw UsageError(where + "/objects: on some lines and not on others");
+    if (with_objects) {
       const Json& objects = j["objects"];
       if (!objects.is_object()) throw UsageError(where + "/objects: expected an object of name: [x, y, yaw]");
       if (k > 0 && objects.size() != rec.objects.size()) throw UsageError(where + "/objects: not the first line's objects");
       for (const auto& item : objects.items()) {
         const std::string& name = item.key();
-        const Json& value = item.value();
+        const std::string pointer = "/objects/" + pointerToken(name);
         if (k == 0) rec.objects.push_back({1001 + static_cast<int>(rec.objects.size()), name, {}});
         const auto track = std::find_if(rec.objects.begin(), rec.objects.end(), [&](const ObjectTrack& o) { return o.name == name; });
-        if (track == rec.objects.end()) throw UsageError(where + "/objects/" + name + ": not on the first line");
-        const auto p = xy(value, 3, "/objects/" + name);
+        if (track == rec.objects.end()) throw UsageError(where + pointer + ": not on the first line");
+        const auto p = xy(item.value(), 3, pointer);
         track->poses.push_back({Vec2(p[0], p[1]), p[2]});
       }
     }
     if (j.contains("collisions")) {
       const Json& hits = j["collisions"];
       if (!hits.is_array()) throw UsageError(where + "/collisions: expected an array");
-      for (const Json& c : hits) {
-        if (!c.is_object() || !c.contains("t") || !c.contains("kind") || !c["kind"].is_string() || !c.contains("other") || !c["other"].is_string())
-          throw UsageError(where + "/collisions: expected {\"t\", \"kind\", \"other\"}");
+      for (std::size_t i = 0; i < hits.size(); ++i) {
+        const Json& c = hits[i];
+        const std::string pointer = "/collisions/" + std::to_string(i);
+        if (!c.is_object() || !c.contains("t") || !c.contains("kind") || !c.contains("other") || !c["other"].is_string())
+          throw UsageError(where + pointer + ": expected {\"t\", \"kind\", \"other\": a name}");
         CollisionEvent e;
-        e.t = number(c["t"], "/collisions/t");
+        e.t = number(c["t"], pointer + "/t");
         if (c["kind"] != "person" && c["kind"] != "obstacle")
-          throw UsageError(where + "/collisions/kind: expected \"person\" or \"obstacle\", not " + clippedForNote(c["kind"].dump(), 60));
+          throw UsageError(where + pointer + "/kind: expected \"person\" or \"obstacle\", not " + clippedForNote(c["kind"].dump(), 60));
         e.kind = c["kind"] == "person" ? CollisionEvent::Kind::kPerson : CollisionEvent::Kind::kObstacle;
         e.other_name = c["other"].get<std::string>();
         rec.collisions.push_back(e);
@@ -217,12 +234,18 @@ EpisodeRecord readTrajectoryJsonl(const fs::path& file) {
     }
   }
   if (rec.t.empty()) throw UsageError(file.string() + ": no sample");
+  // In time order, as an episode records them (a file's lines may list them otherwise).
+  std::stable_sort(rec.collisions.begin(), rec.collisions.end(), [](const CollisionEvent& a, const CollisionEvent& b) { return a.t < b.t; });
   return rec;
 }
 
 std::vector<Vec2> plottedPathFromFile(const fs::path& trajectory) {
-  if (!fs::exists(trajectory)) throw std::runtime_error("cannot read " + trajectory.string() + " (an episode of the resumed run)");
-  const EpisodeRecord rec = readTrajectoryJsonl(trajectory);
+  EpisodeRecord rec;
+  try {
+    rec = readTrajectoryJsonl(trajectory);
+  } catch (const UsageError& e) {
+    throw UsageError(std::string(e.what()) + " (an episode of the resumed run)");
+  }
   std::vector<Vec2> out;
   for (std::size_t k = 0; k < rec.robot.size(); k += 3) out.push_back(rec.robot[k].position);
   return out;
@@ -310,6 +333,10 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
     } else if (config != r["config"] || run_episodes != n) {
       throw UsageError(file.string() + " was run with a different configuration than " + dirs.front() + " and cannot be merged");
     }
+    // What the report reads of the configuration (the tasks' scenes), checked before anything is written.
+    const Json& tasks = r["config"].contains("tasks") ? r["config"]["tasks"] : Json();
+    if (!tasks.is_array() || !std::all_of(tasks.begin(), tasks.end(), [](const Json& t) { return t.is_string(); }))
+      throw UsageError(file.string() + ": /config/tasks: expected an array of task names");
     if (r["interrupted"].get<bool>()) result.interrupted_parts.push_back(d);
     for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
       const Json& e = r["episodes"][k];
@@ -333,7 +360,6 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
   for (const Json& e : episodes) merged.push_back(e);
   result.episodes = merged.size();
   result.run_episodes = *run_episodes;
-  createDirectories(out);
   std::vector<Summary> rows;
   try {
     rows = summarise(merged);
@@ -341,6 +367,7 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
     throw UsageError("the episodes of " + dirs.front() + "… lack a field the summary needs, or have one of the wrong type: " +
                      clippedForNote(e.what(), 300));
   }
+  createDirectories(out);
   writeFileAtomically(out / "results.json", dumpJson(resultsJson(config, result.run_episodes, !result.complete(), merged, rows), 1) + "\n");
   writeCsv(out / "summary.csv", rows);
   writeReport(out);  // the tables and the list; the replays are in the parts' reports

@@ -193,6 +193,8 @@ inline std::vector<double> sampleDurations(const std::vector<double>& t) {
   if (t.size() >= 2) dt.back() = dt[t.size() - 2];
   return dt;
 }
+// The regions a rule names (label or category); a name that matches none is an error.
+inline std::vector<const NamedRegion*> regionsMatching(std::span<const NamedRegion> regions, std::string_view what, const char* where);
 }  // namespace metrics_detail
 
 /// What a task's success test names, matched as the metrics match it (a label or category, a
@@ -256,6 +258,17 @@ inline double subjectSampleScore(const SubjectRule& rule, double d) {
   return std::exp(-rule.k * std::max(0.0, rule.d_safe - d) / rule.d_safe);
 }
 
+inline std::vector<const NamedRegion*> metrics_detail::regionsMatching(std::span<const NamedRegion> regions, std::string_view what,
+                                                                      const char* where) {
+  std::vector<const NamedRegion*> found;
+  for (const NamedRegion& region : regions)
+    if (matches(region, what)) found.push_back(&region);
+  if (found.empty())
+    throw MetricsError(std::string(where) + " names region '" + std::string(what) +
+                       "', which is neither a label nor a category of the scene's regions");
+  return found;
+}
+
 /// The violation runs inside `polygon` (maximal runs of samples inside it) with their
 /// severity under `rule`.
 inline std::vector<RegionViolation> regionViolations(const EpisodeRecord& r, const NamedRegion& region,
@@ -285,15 +298,7 @@ inline EpisodeMetrics evaluateEpisode(const EpisodeRecord& r, std::span<const Na
   for (const NamedRegion& region : regions)
     if (std::string problem = polygonProblem(region.polygon); !problem.empty())
       throw MetricsError("region '" + region.label + "': " + problem);
-  auto regionsMatching = [&](std::string_view what, const char* where) {
-    std::vector<const NamedRegion*> found;
-    for (const NamedRegion& region : regions)
-      if (matches(region, what)) found.push_back(&region);
-    if (found.empty())
-      throw MetricsError(std::string(where) + " names region '" + std::string(what) +
-                         "', which is neither a label nor a category of the scene's regions");
-    return found;
-  };
+  const auto regionsMatching = [&](std::string_view what, const char* where) { return metrics_detail::regionsMatching(regions, what, where); };
 
   const std::size_t n = r.t.size();
   const auto dt = metrics_detail::sampleDurations(r.t);
@@ -419,6 +424,57 @@ inline EpisodeMetrics evaluateEpisode(const EpisodeRecord& r, std::span<const Na
   m.success = why.empty();
   for (const std::string& w : why) m.failure += (m.failure.empty() ? "" : "; ") + w;
   return m;
+}
+
+/// The region score of the episode so far, at each sample k: evaluateEpisode's region_score
+/// of the record cut after sample k, bit for bit (the same durations, runs and order of
+/// summation), in one pass. For plots over time: 100 until the robot enters a scored region,
+/// then lower while it stays. Empty without region rules. Throws MetricsError as
+/// evaluateEpisode does for a rule that names no region.
+inline std::vector<double> regionScoreOverTime(const EpisodeRecord& r, std::span<const NamedRegion> regions,
+                                               const ScoringSpec& scoring) {
+  if (scoring.regions.empty()) return {};
+  validateRecord(r);
+  struct Scored {
+    const NamedRegion* region;
+    const RegionRule* rule;
+    std::vector<double> closed;        // the severities of its runs that have ended
+    std::optional<double> open_from;   // the duration of the run going on, up to the sample before
+  };
+  std::vector<Scored> scored;
+  for (const RegionRule& rule : scoring.regions)
+    for (const NamedRegion* region : metrics_detail::regionsMatching(regions, rule.region, "a region scoring rule"))
+      scored.push_back({region, &rule, {}, std::nullopt});
+  const auto severity = [](const RegionRule& rule, double duration) {
+    return std::max(rule.max_penalty, rule.vp * rule.pw + rule.vp * duration * rule.time_multiplier_per_s);
+  };
+  const std::size_t n = r.t.size();
+  std::vector<double> out(n, 100.0);
+  for (std::size_t k = 0; k < n; ++k) {
+    // Cut after k, sample k stands for the interval before it (sampleDurations' last sample);
+    // uncut, for the interval after it.
+    const double last = k >= 1 ? r.t[k] - r.t[k - 1] : 0.0;
+    const double next = k + 1 < n ? r.t[k + 1] - r.t[k] : last;
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (Scored& s : scored) {
+      const bool inside = containsPoint(s.region->polygon, r.robot[k].position);
+      if (!inside && s.open_from) {
+        s.closed.push_back(severity(*s.rule, *s.open_from));
+        s.open_from.reset();
+      }
+      for (double v : s.closed) sum += v;
+      count += s.closed.size();
+      if (inside) {
+        const double so_far = s.open_from.value_or(0.0);
+        sum += severity(*s.rule, so_far + last);
+        ++count;
+        s.open_from = so_far + next;
+      }
+    }
+    if (count > 0) out[k] = 100.0 + sum / static_cast<double>(count);
+  }
+  return out;
 }
 
 // ----------------------------------------------------------------------------------------

@@ -49,11 +49,16 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const std::f
 /// and speed, each person's position, in scenes with any each moving object's pose, and on the
 /// sample at or after each collision its kind and what was hit; millimetres and milliradians.
 std::string trajectoryJsonl(const EpisodeRecord& record);
-/// A trajectory file read back: the record trajectoryJsonl wrote, as rounded there (to the
-/// millimetre and milliradian), with each person's and moving object's track by name and the
-/// collisions. Not in the file, so not in the record: the people's ids, types and radii (the
-/// task's scenario has them). Throws UsageError naming the file and the line of anything else:
-/// a line that is not JSON, a missing field, a person or object on some lines and not others.
+/// The sample each of the record's collisions is written on: the first at or after it (the
+/// last, for one after the last sample).
+std::vector<std::size_t> collisionSamples(const EpisodeRecord& record);
+/// A trajectory file read back: the record trajectoryJsonl wrote, every number rounded as
+/// there (to the millimetre, milliradian and millisecond: written again, the same file), with
+/// each person's and moving object's track by name and the collisions in time order. Not in
+/// the file, so not in the record: the people's ids, types and radii (the task's scenario has
+/// them). Throws UsageError naming the file, the line and the JSON pointer of anything else:
+/// a line that is not JSON, a missing field, a number beyond ±1e9, times that do not increase,
+/// a person or object on some lines and not others.
 EpisodeRecord readTrajectoryJsonl(const std::filesystem::path& file);
 /// An episode's trajectories/<episode>.slow_loop.jsonl: one line per modulation applied.
 std::string slowLoopJsonl(const std::vector<ModulationEvent>& events);
