@@ -23,6 +23,9 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1}"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/lisn_fuzz_run.XXXXXX")"
 trap 'rm -rf "$work"' EXIT
+# The targets' scratch directories (fuzz_support.hpp) go in here: libFuzzer ends a timed run
+# without the exit handlers that would remove them.
+export TMPDIR="$work"
 artifacts="$build/fuzz-artifacts"
 mkdir -p "$artifacts"
 
