@@ -9,6 +9,7 @@
 #include "lisn/modulation/vlm.hpp"
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/task_loader.hpp"
+#include "local_server.hpp"
 
 #include <catch2/catch.hpp>
 #include <httplib.h>
@@ -27,29 +28,7 @@ using nlohmann::json;
 
 namespace {
 
-// A fake server on 127.0.0.1 answering chat completions with `handler`, on its own thread
-// while in scope.
-class LocalServer {
- public:
-  explicit LocalServer(httplib::Server::Handler handler) {
-    server_.Post("/v1/chat/completions", std::move(handler));
-    port_ = server_.bind_to_any_port("127.0.0.1");
-    thread_ = std::thread([this] { server_.listen_after_bind(); });
-    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  ~LocalServer() {
-    server_.stop();
-    thread_.join();
-  }
-  LocalServer(const LocalServer&) = delete;
-  LocalServer& operator=(const LocalServer&) = delete;
-  [[nodiscard]] std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
-
- private:
-  httplib::Server server_;
-  std::thread thread_;
-  int port_ = 0;
-};
+using lisn::testing::LocalServer;
 
 // How a fake server family behaves.
 struct Family {

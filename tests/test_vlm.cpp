@@ -6,6 +6,7 @@
 #include "lisn/sim/episode.hpp"
 #include "lisn/sim/image.hpp"
 #include "lisn/sim/task_loader.hpp"
+#include "local_server.hpp"
 
 #include <catch2/catch.hpp>
 #include <httplib.h>
@@ -54,49 +55,41 @@ class FakeServer {
     int delay_ms = 0;
     int drip_ms = 0;  ///< > 0: the body goes out one byte at a time, this far apart
   };
-  FakeServer() {
-    server_.Post("/v1/chat/completions", [this](const httplib::Request& req, httplib::Response& res) {
-      Reply r;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        requests_.push_back(req.body);
-        auth_.push_back(req.get_header_value("Authorization"));
-        if (!script_.empty()) {
-          r = script_.front();
-          script_.erase(script_.begin());
-        } else {
-          r.body = textReply("nothing to add").dump();
-        }
-      }
-      if (r.delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(r.delay_ms));
-      res.status = r.status;
-      if (r.retry_after) res.set_header("Retry-After", *r.retry_after);
-      if (r.drip_ms > 0) {
-        res.set_chunked_content_provider("application/json", [body = r.body, ms = r.drip_ms](std::size_t offset, httplib::DataSink& sink) {
-          if (offset >= body.size()) {
-            sink.done();
-            return true;
+  FakeServer()
+      : server_([this](const httplib::Request& req, httplib::Response& res) {
+          Reply r;
+          {
+            std::lock_guard<std::mutex> lock(mu_);
+            requests_.push_back(req.body);
+            auth_.push_back(req.get_header_value("Authorization"));
+            if (!script_.empty()) {
+              r = script_.front();
+              script_.erase(script_.begin());
+            } else {
+              r.body = textReply("nothing to add").dump();
+            }
           }
-          std::this_thread::sleep_for(std::chrono::milliseconds(ms));
-          return sink.write(body.data() + offset, 1);
-        });
-        return;
-      }
-      res.set_content(r.body, "application/json");
-    });
-    port_ = server_.bind_to_any_port("127.0.0.1");
-    thread_ = std::thread([this] { server_.listen_after_bind(); });
-    while (!server_.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  ~FakeServer() {
-    server_.stop();
-    thread_.join();
-  }
+          if (r.delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(r.delay_ms));
+          res.status = r.status;
+          if (r.retry_after) res.set_header("Retry-After", *r.retry_after);
+          if (r.drip_ms > 0) {
+            res.set_chunked_content_provider("application/json", [body = r.body, ms = r.drip_ms](std::size_t offset, httplib::DataSink& sink) {
+              if (offset >= body.size()) {
+                sink.done();
+                return true;
+              }
+              std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+              return sink.write(body.data() + offset, 1);
+            });
+            return;
+          }
+          res.set_content(r.body, "application/json");
+        }) {}
   void script(std::vector<Reply> replies) {
     std::lock_guard<std::mutex> lock(mu_);
     script_ = std::move(replies);
   }
-  std::string endpoint() const { return "http://127.0.0.1:" + std::to_string(port_) + "/v1"; }
+  std::string endpoint() const { return server_.endpoint(); }
   std::vector<std::string> requests() {
     std::lock_guard<std::mutex> lock(mu_);
     return requests_;
@@ -107,12 +100,10 @@ class FakeServer {
   }
 
  private:
-  httplib::Server server_;
-  int port_ = 0;
-  std::thread thread_;
   std::mutex mu_;
   std::vector<Reply> script_;
   std::vector<std::string> requests_, auth_;
+  lisn::testing::LocalServer server_;  // last: it goes (and stops answering) before what its handler reads
 };
 
 // A server that accepts a connection and then never completes its reply: silent (the request

@@ -27,6 +27,7 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -198,7 +199,7 @@ class Mp4Writer {
 
 // One frame of `world`: the robot's camera, or the top-down view with the path so far.
 lisn::sim::Image videoFrame(const lisn::sim::Renderer& renderer, const lisn::sim::World& world, const std::string& view,
-                            std::vector<lisn::Vec2> path) {
+                            std::span<const lisn::Vec2> path) {
   using namespace lisn::sim;
   if (view == "camera") {
     CameraFrame f;
@@ -207,7 +208,7 @@ lisn::sim::Image videoFrame(const lisn::sim::Renderer& renderer, const lisn::sim
   }
   TopDownOptions o;
   o.camera_fov_rad = CameraSpec{}.fov_rad;
-  o.path = std::move(path);
+  o.path = path;
   return renderer.renderTopDown(world, o);
 }
 
@@ -237,11 +238,13 @@ int videoOfRun(const std::string& task_name, int scenario, const VideoRequest& v
   Episode episode(task, job.scenario, repeat, seed, setup.modulator.get(), setup.config);
   // Frame k shows the world at k × 0.1 s, the time of the trajectory's sample k: before the
   // first step, then after each (the step that ends the episode records, and moves nothing).
+  std::vector<lisn::Vec2> path;
+  std::size_t recorded = 0;
   auto frame = [&]() {
-    std::vector<lisn::Vec2> path;
-    for (const lisn::Pose2& p : episode.record().robot) path.push_back(p.position);
-    path.push_back(episode.world().robot().pose.position);  // to where it is now
-    return videoFrame(*job.renderer, episode.world(), v.view, std::move(path));
+    path.resize(recorded);  // the recorded samples drawn so far, then those since, then where it is now
+    for (const auto& robot = episode.record().robot; recorded < robot.size(); ++recorded) path.push_back(robot[recorded].position);
+    path.push_back(episode.world().robot().pose.position);
+    return videoFrame(*job.renderer, episode.world(), v.view, path);
   };
   const Image first = frame();
   Mp4Writer mp4(v.file, first.width, first.height);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "bench_summary.hpp"
 
+#include "lisn/modulation/tools.hpp"
 #include "lisn/nav/methods.hpp"
 
 #include <algorithm>
@@ -88,6 +89,15 @@ Json episodeRows(const BenchRun& run, const std::string& backend) {
     episodes.push_back(row);
   }
   return episodes;
+}
+
+void checkEpisodeIdentity(const Json& row, const std::string& where) {
+  if (!row.is_object()) throw UsageError(where + ": expected an object");
+  for (const char* key : {"task", "method"})
+    if (!row.contains(key) || !row[key].is_string()) throw UsageError(where + "/" + key + ": expected a string");
+  for (const char* key : {"scenario", "repeat"})
+    if (!row.contains(key) || !row[key].is_number_unsigned())
+      throw UsageError(where + "/" + key + ": expected an integer ≥ 0" + (row.contains(key) ? ", not " + clippedForNote(row[key].dump(), 60) : ""));
 }
 
 std::vector<Summary> summarise(const Json& episodes) {

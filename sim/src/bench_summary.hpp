@@ -33,6 +33,11 @@ struct Summary {
   std::string not_understood_reason;
 };
 
+/// Throws UsageError "<where>/<key>: expected …" unless `row` (an episode of a results.json
+/// read back) names its episode as episodeRow does: task and method strings, scenario and
+/// repeat integers ≥ 0, from which its files are named (merge and the report read these).
+void checkEpisodeIdentity(const Json& row, const std::string& where);
+
 /// The summaries of `episodes` (rows as episodeRow makes them), in first-seen order.
 std::vector<Summary> summarise(const Json& episodes);
 Json summaryJson(const std::vector<Summary>& rows);

@@ -2,6 +2,7 @@
 // The run's report (lisn/sim/report.hpp): the data the page draws, as scripts beside it.
 #include "lisn/sim/report.hpp"
 
+#include "bench_summary.hpp"
 #include "json_io.hpp"
 #include "lisn/modulation/tools.hpp"
 #include "lisn/sim/bench.hpp"
@@ -206,16 +207,7 @@ Json readResultsForReport(const fs::path& file) {
   if (r.contains("run_episodes") && !r["run_episodes"].is_number_unsigned()) throw UsageError(f + "/run_episodes: expected a count");
   if (r.contains("version") && !r["version"].is_string()) throw UsageError(f + "/version: expected a string");
   if (!r.contains("episodes") || !r["episodes"].is_array()) throw UsageError(f + "/episodes: expected an array");
-  for (std::size_t k = 0; k < r["episodes"].size(); ++k) {
-    const Json& e = r["episodes"][k];
-    const std::string where = f + "/episodes/" + std::to_string(k);
-    if (!e.is_object()) throw UsageError(where + ": expected an object");
-    for (const char* key : {"task", "method"})
-      if (!e.contains(key) || !e[key].is_string()) throw UsageError(where + "/" + key + ": expected a string");
-    for (const char* key : {"scenario", "repeat"})
-      if (!e.contains(key) || !e[key].is_number_unsigned())
-        throw UsageError(where + "/" + key + ": expected an integer ≥ 0" + (e.contains(key) ? ", not " + clippedForNote(e[key].dump(), 60) : ""));
-  }
+  for (std::size_t k = 0; k < r["episodes"].size(); ++k) checkEpisodeIdentity(r["episodes"][k], f + "/episodes/" + std::to_string(k));
   return r;
 }
 

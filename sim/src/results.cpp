@@ -343,10 +343,7 @@ MergeResult mergeBenchOutputs(const std::vector<std::string>& dirs, const fs::pa
       const std::string where = file.string() + ": /episodes/" + std::to_string(k);
       if (!e.is_object() || !e.contains("order") || !e["order"].is_number_unsigned() || e["order"].get<std::size_t>() >= n)
         throw UsageError(where + "/order: expected an integer in [0, " + std::to_string(n) + ")");
-      for (const char* key : {"task", "method"})
-        if (!e.contains(key) || !e[key].is_string()) throw UsageError(where + "/" + key + ": expected a string");
-      for (const char* key : {"scenario", "repeat"})  // the report names the episode's files by them
-        if (!e.contains(key) || !e[key].is_number_unsigned()) throw UsageError(where + "/" + key + ": expected an integer ≥ 0");
+      checkEpisodeIdentity(e, where);  // the report names the episode's files by them
       const long order = e["order"].get<long>();
       if (const auto [it, fresh] = order_from.emplace(order, file.string()); !fresh)
         throw UsageError("episode " + std::to_string(order) + " of the run is in both " + it->second + " and " + file.string() +
